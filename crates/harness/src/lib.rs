@@ -1,0 +1,1 @@
+pub use ekfslam_sim; pub use ekfslam_ekf;

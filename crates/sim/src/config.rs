@@ -1,0 +1,321 @@
+//! Configuration of a simulated world, robot and sensor, with the field-by-field checks that need no geometry.
+//! (Checks that do need it — the robot's start against the obstacles, landmarks inside obstacles — live in
+//! [`crate::world`].)
+
+use crate::error::SimError;
+use crate::{Pose2, Real};
+use std::f64::consts::TAU;
+
+/// A point landmark with the id a sensor reports when association is known.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Landmark {
+    pub id: u32,
+    pub position: [Real; 2],
+}
+
+/// A static obstacle. Angles are in radians; a box's `half_extents` are along its own (rotated) axes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Obstacle {
+    Box { center: [Real; 2], half_extents: [Real; 2], angle: Real },
+    Circle { center: [Real; 2], radius: Real },
+}
+
+/// Where the landmarks are. Generated layouts number their landmarks `0..count` in generation order.
+#[derive(Clone, Debug, PartialEq)]
+pub enum LandmarkLayout {
+    /// Explicit landmarks; ids must be unique.
+    List(Vec<Landmark>),
+    /// `count` landmarks evenly spaced along the rectangle `inset` metres inside the arena walls, the first at
+    /// the `arena_min` corner, going counter-clockwise (first along +x).
+    Boundary { count: usize, inset: Real },
+    /// `count` landmarks evenly on a circle, the first at angle 0 (east of the centre), counter-clockwise.
+    Ring { center: [Real; 2], radius: Real, count: usize },
+    /// An `nx` × `ny` lattice spanning `[min, max]` inclusive (a single row or column sits in the middle);
+    /// ids run along x first.
+    Grid { min: [Real; 2], max: [Real; 2], nx: usize, ny: usize },
+    /// Uniform in the arena shrunk by `margin`, at least `min_spacing` apart and outside every obstacle, drawn
+    /// from the landmark stream by rejection sampling; an error when they cannot all be placed.
+    Random { count: usize, min_spacing: Real, margin: Real },
+}
+
+/// The static world: the arena `[arena_min, arena_max]` is closed by walls just outside it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorldConfig {
+    pub arena_min: [Real; 2],
+    pub arena_max: [Real; 2],
+    pub obstacles: Vec<Obstacle>,
+    pub landmarks: LandmarkLayout,
+}
+
+/// The robot: a disc of `radius` moved by the velocity motion model with noise `alphas`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobotConfig {
+    pub radius: Real,
+    /// μ0, the pose the filter is told the robot starts at.
+    pub initial_pose: Pose2,
+    /// Σ0 over (x, y, θ). When non-zero the true start is drawn from N(μ0, Σ0) with the initial-pose stream,
+    /// so a Monte-Carlo run's prior is honest. Must be symmetric positive semi-definite.
+    pub initial_cov: [[Real; 3]; 3],
+    /// α1…α6 of Probabilistic Robotics table 5.3; each pair weighs v² and ω² into a *variance*:
+    /// var(v̂) = α1 v² + α2 ω², var(ω̂) = α3 v² + α4 ω², var(γ̂) = α5 v² + α6 ω².
+    pub alphas: [Real; 6],
+}
+
+/// What a detection measures.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MeasurementKind {
+    /// Range (m) and bearing (rad, robot frame, wrapped to (−π, π]).
+    RangeBearing,
+    /// The landmark's position in the robot frame, z = R(θ)ᵀ (m − p).
+    Cartesian,
+}
+
+/// The sensor. A landmark is a candidate when `min_range <= r <= max_range`, `|bearing| <= fov / 2` and the
+/// line of sight from the robot centre is clear.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SensorConfig {
+    pub kind: MeasurementKind,
+    pub min_range: Real,
+    pub max_range: Real,
+    /// Full field of view in radians, in (0, 2π].
+    pub fov: Real,
+    /// σ_range = sigma_range0 + k_range · (true range), in metres.
+    pub sigma_range0: Real,
+    pub k_range: Real,
+    /// Standard deviation of the bearing, radians.
+    pub sigma_bearing: Real,
+    /// Cartesian kind: standard deviation of each robot-frame coordinate, metres.
+    pub sigma_xy: Real,
+    /// Probability that a candidate landmark is detected.
+    pub p_detect: Real,
+    /// Mean of the Poisson number of false detections per scan, uniform in bearing over the FOV and in range
+    /// over `[min_range, max_range]`.
+    pub clutter_rate: Real,
+    /// Whether detections carry the landmark id (known association). Clutter never has an id.
+    pub report_ids: bool,
+    /// A scan every `period`-th step (>= 1).
+    pub period: u32,
+}
+
+/// Everything the simulator needs besides the seed.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimConfig {
+    pub world: WorldConfig,
+    pub robot: RobotConfig,
+    pub sensor: SensorConfig,
+    /// Time step, seconds.
+    pub dt: Real,
+    /// Turns off motion and sensor noise, misses (p_detect treated as 1), clutter and the Σ0 draw.
+    pub noise_free: bool,
+}
+
+/// The largest clutter rate accepted: far beyond any useful scenario, and it keeps one scan's cost bounded.
+pub const MAX_CLUTTER_RATE: Real = 10_000.0;
+
+impl SimConfig {
+    /// Checks every field on its own (ranges, signs, finiteness). Geometric checks come later, with the world.
+    pub fn validate_fields(&self) -> Result<(), SimError> {
+        if !(self.dt.is_finite() && self.dt > 0.0) {
+            return Err(invalid("dt", self.dt, "must be a positive number of seconds"));
+        }
+        self.world.validate_fields()?;
+        self.robot.validate_fields()?;
+        self.sensor.validate_fields()
+    }
+}
+
+impl WorldConfig {
+    fn validate_fields(&self) -> Result<(), SimError> {
+        let [x0, y0] = self.arena_min;
+        let [x1, y1] = self.arena_max;
+        if ![x0, y0, x1, y1].iter().all(|v| v.is_finite()) {
+            return Err(SimError::InvalidValue {
+                field: "world.arena_min/arena_max".into(),
+                reason: "must be finite".into(),
+            });
+        }
+        if !(x1 > x0 && y1 > y0) {
+            return Err(SimError::InvalidValue {
+                field: "world.arena_max".into(),
+                reason: format!("({x1}, {y1}) must exceed world.arena_min ({x0}, {y0}) in both x and y"),
+            });
+        }
+        for (i, obstacle) in self.obstacles.iter().enumerate() {
+            obstacle.validate_fields(i)?;
+        }
+        self.landmarks.validate_fields(self.arena_min, self.arena_max)
+    }
+}
+
+impl Obstacle {
+    fn validate_fields(&self, index: usize) -> Result<(), SimError> {
+        let field = |name: &str| format!("world.obstacles[{index}].{name}");
+        match self {
+            Obstacle::Box { center, half_extents, angle } => {
+                check_point(&field("center"), *center)?;
+                if !half_extents.iter().all(|h| h.is_finite() && *h > 0.0) {
+                    return Err(SimError::InvalidValue {
+                        field: field("half_extents"),
+                        reason: format!("{half_extents:?} must both be positive"),
+                    });
+                }
+                if !angle.is_finite() {
+                    return Err(invalid(&field("angle"), *angle, "must be finite"));
+                }
+            }
+            Obstacle::Circle { center, radius } => {
+                check_point(&field("center"), *center)?;
+                if !(radius.is_finite() && *radius > 0.0) {
+                    return Err(invalid(&field("radius"), *radius, "must be positive"));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl LandmarkLayout {
+    fn validate_fields(&self, arena_min: [Real; 2], arena_max: [Real; 2]) -> Result<(), SimError> {
+        let field = "world.landmarks";
+        match self {
+            LandmarkLayout::List(list) => {
+                if list.is_empty() {
+                    return Err(SimError::NoLandmarks);
+                }
+                for (i, landmark) in list.iter().enumerate() {
+                    check_point(&format!("{field}[{i}].position"), landmark.position)?;
+                }
+                let mut ids: Vec<u32> = list.iter().map(|l| l.id).collect();
+                ids.sort_unstable();
+                if let Some(pair) = ids.windows(2).find(|w| w[0] == w[1]) {
+                    return Err(SimError::DuplicateLandmarkId { id: pair[0] });
+                }
+            }
+            LandmarkLayout::Boundary { count, inset } => {
+                check_count(*count)?;
+                let smaller_side = (arena_max[0] - arena_min[0]).min(arena_max[1] - arena_min[1]);
+                if !(inset.is_finite() && *inset >= 0.0 && 2.0 * inset < smaller_side) {
+                    return Err(invalid(
+                        "world.landmarks.inset",
+                        *inset,
+                        &format!("must be >= 0 and less than half the arena's smaller side ({smaller_side})"),
+                    ));
+                }
+            }
+            LandmarkLayout::Ring { center, radius, count } => {
+                check_count(*count)?;
+                check_point("world.landmarks.center", *center)?;
+                if !(radius.is_finite() && *radius > 0.0) {
+                    return Err(invalid("world.landmarks.radius", *radius, "must be positive"));
+                }
+            }
+            LandmarkLayout::Grid { min, max, nx, ny } => {
+                check_count(nx.saturating_mul(*ny))?;
+                check_point("world.landmarks.min", *min)?;
+                check_point("world.landmarks.max", *max)?;
+                if !(max[0] >= min[0] && max[1] >= min[1]) {
+                    return Err(SimError::InvalidValue {
+                        field: "world.landmarks.max".into(),
+                        reason: format!("{max:?} must be >= world.landmarks.min {min:?} in both x and y"),
+                    });
+                }
+            }
+            LandmarkLayout::Random { count, min_spacing, margin } => {
+                check_count(*count)?;
+                if !(min_spacing.is_finite() && *min_spacing >= 0.0) {
+                    return Err(invalid("world.landmarks.min_spacing", *min_spacing, "must be >= 0"));
+                }
+                let smaller_side = (arena_max[0] - arena_min[0]).min(arena_max[1] - arena_min[1]);
+                if !(margin.is_finite() && *margin >= 0.0 && 2.0 * margin < smaller_side) {
+                    return Err(invalid(
+                        "world.landmarks.margin",
+                        *margin,
+                        &format!("must be >= 0 and less than half the arena's smaller side ({smaller_side})"),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+impl RobotConfig {
+    fn validate_fields(&self) -> Result<(), SimError> {
+        if !(self.radius.is_finite() && self.radius > 0.0) {
+            return Err(invalid("robot.radius", self.radius, "must be positive"));
+        }
+        let Pose2 { x, y, theta } = self.initial_pose;
+        if ![x, y, theta].iter().all(|v| v.is_finite()) {
+            return Err(SimError::InvalidValue {
+                field: "robot.initial_pose".into(),
+                reason: format!("({x}, {y}, {theta}) must be finite"),
+            });
+        }
+        if !self.initial_cov.iter().flatten().all(|v| v.is_finite()) {
+            return Err(SimError::InitialCovNotPsd { reason: "it has a non-finite entry".into() });
+        }
+        for (i, alpha) in self.alphas.iter().enumerate() {
+            if !(alpha.is_finite() && *alpha >= 0.0) {
+                return Err(invalid(&format!("robot.alphas[{i}] (alpha{})", i + 1), *alpha, "must be >= 0"));
+            }
+        }
+        Ok(())
+    }
+}
+
+impl SensorConfig {
+    fn validate_fields(&self) -> Result<(), SimError> {
+        let non_negative = |name: &str, value: Real| {
+            if value.is_finite() && value >= 0.0 {
+                Ok(())
+            } else {
+                Err(invalid(&format!("sensor.{name}"), value, "must be >= 0"))
+            }
+        };
+        non_negative("min_range", self.min_range)?;
+        if !(self.max_range.is_finite() && self.max_range > self.min_range) {
+            return Err(invalid(
+                "sensor.max_range",
+                self.max_range,
+                &format!("must exceed sensor.min_range ({})", self.min_range),
+            ));
+        }
+        if !(self.fov > 0.0 && self.fov <= TAU) {
+            return Err(invalid("sensor.fov", self.fov, "must be in (0, 2*pi] radians"));
+        }
+        non_negative("sigma_range0", self.sigma_range0)?;
+        non_negative("k_range", self.k_range)?;
+        non_negative("sigma_bearing", self.sigma_bearing)?;
+        non_negative("sigma_xy", self.sigma_xy)?;
+        if !(0.0..=1.0).contains(&self.p_detect) {
+            return Err(invalid("sensor.p_detect", self.p_detect, "must be a probability in [0, 1]"));
+        }
+        if !(self.clutter_rate >= 0.0 && self.clutter_rate <= MAX_CLUTTER_RATE) {
+            return Err(invalid(
+                "sensor.clutter_rate",
+                self.clutter_rate,
+                &format!("must be in [0, {MAX_CLUTTER_RATE}] false detections per scan"),
+            ));
+        }
+        if self.period == 0 {
+            return Err(SimError::InvalidValue { field: "sensor.period".into(), reason: "must be >= 1".into() });
+        }
+        Ok(())
+    }
+}
+
+fn invalid(field: &str, value: Real, rule: &str) -> SimError {
+    SimError::InvalidValue { field: field.into(), reason: format!("{value} {rule}") }
+}
+
+fn check_point(field: &str, point: [Real; 2]) -> Result<(), SimError> {
+    if point.iter().all(|v| v.is_finite()) {
+        Ok(())
+    } else {
+        Err(SimError::InvalidValue { field: field.into(), reason: format!("{point:?} must be finite") })
+    }
+}
+
+fn check_count(count: usize) -> Result<(), SimError> {
+    if count == 0 { Err(SimError::NoLandmarks) } else { Ok(()) }
+}

@@ -1,0 +1,85 @@
+//! Executing compiled legs from a supplied pose.
+
+use super::legs::{Leg, ROTATE_IN_PLACE_ABOVE, compile};
+use super::{Limits, Plan, PlanError};
+use crate::{Control, Pose2, Real, wrap_angle};
+
+/// Turn rate per radian of heading error, 1/s (capped at 1/dt so that one step never overshoots).
+const HEADING_GAIN: Real = 2.0;
+/// Speed per metre of remaining distance when slowing down to a stop, 1/s.
+const APPROACH_GAIN: Real = 1.0;
+
+/// Follows a [`Plan`] from the poses it is given, one `dt` at a time.
+#[derive(Clone, Debug)]
+pub struct Controller {
+    legs: Vec<Leg>,
+    current: usize,
+    /// Time already spent on the current `Drive` leg.
+    elapsed: Real,
+    limits: Limits,
+}
+
+impl Controller {
+    /// Compiles `plan` from the `start` pose (squares and octagons are laid out from it).
+    pub fn new(plan: &Plan, start: Pose2, limits: Limits) -> Result<Self, PlanError> {
+        Ok(Self { legs: compile(plan, start, &limits)?, current: 0, elapsed: 0.0, limits })
+    }
+
+    /// (v, ω) for the next `dt`, from the pose the caller supplies (estimate or truth); `None` when the plan
+    /// is finished.
+    ///
+    /// Going to a point: turn on the spot while the heading error exceeds 0.15 rad, otherwise drive with a
+    /// proportional heading correction, at `v_max` or — when the point is a stop — slowing down in
+    /// proportion to the remaining distance; never farther than the point in one step. Timed legs return
+    /// their command, scaled down on their last, partial step so that they last exactly their duration. A
+    /// non-positive or non-finite `dt` yields a standstill command.
+    pub fn control(&mut self, pose: Pose2, dt: Real) -> Option<Control> {
+        while let Some(leg) = self.legs.get(self.current) {
+            if !(dt.is_finite() && dt > 0.0) {
+                return Some(Control::new(0.0, 0.0));
+            }
+            match *leg {
+                Leg::GoTo { goal, stop } => {
+                    let (dx, dy) = (goal[0] - pose.x, goal[1] - pose.y);
+                    let distance = dx.hypot(dy);
+                    if distance > self.limits.goal_tolerance {
+                        return Some(self.go_to(pose, dy.atan2(dx), distance, stop, dt));
+                    }
+                }
+                Leg::Drive { v, omega, duration } => {
+                    let left = duration - self.elapsed;
+                    if left > 0.0 {
+                        let share = (left / dt).min(1.0);
+                        self.elapsed += dt;
+                        return Some(Control::new(v * share, omega * share));
+                    }
+                }
+            }
+            self.current += 1;
+            self.elapsed = 0.0;
+        }
+        None
+    }
+
+    /// Whether every leg is done.
+    pub fn is_finished(&self) -> bool {
+        self.current >= self.legs.len()
+    }
+
+    /// (legs done, legs in all).
+    pub fn progress(&self) -> (usize, usize) {
+        (self.current.min(self.legs.len()), self.legs.len())
+    }
+
+    fn go_to(&self, pose: Pose2, bearing: Real, distance: Real, stop: bool, dt: Real) -> Control {
+        let error = wrap_angle(bearing - pose.theta);
+        let gain = HEADING_GAIN.min(1.0 / dt);
+        let omega = (gain * error).clamp(-self.limits.omega_max, self.limits.omega_max);
+        if error.abs() > ROTATE_IN_PLACE_ABOVE {
+            return Control::new(0.0, omega);
+        }
+        let wanted = if stop { APPROACH_GAIN * distance } else { Real::INFINITY };
+        let v = self.limits.v_max.min(wanted).min(distance / dt) * error.cos();
+        Control::new(v, omega)
+    }
+}

@@ -1,0 +1,70 @@
+//! Plans and the controller that executes them.
+//!
+//! A plan is compiled once, from the start pose, into a list of legs: *go to* a point (closed loop on the pose
+//! the caller supplies each step — the estimate or the truth, the harness decides) or *drive* a fixed
+//! (v, ω) for a time (open loop). The controller's only state is which leg is current and how much of a timed
+//! leg is left.
+
+mod controller;
+mod legs;
+
+pub use controller::Controller;
+
+use crate::Real;
+
+/// How a square turns at its corners.
+#[derive(Clone, Debug, PartialEq)]
+pub enum CornerStyle {
+    /// Stop at the corner and turn on the spot.
+    RotateInPlace,
+    /// Cut the corner with a circular arc of `radius` metres, tangent to both sides (radius <= side / 2).
+    Round { radius: Real },
+}
+
+/// A constant command held for `duration` seconds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    pub v: Real,
+    pub omega: Real,
+    pub duration: Real,
+}
+
+/// What to drive.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Plan {
+    /// A square of `side` metres, `laps` times, starting at the start pose with the first side along the start
+    /// heading, turning left when `counter_clockwise`; it ends back at the start point.
+    Square { side: Real, laps: u32, corners: CornerStyle, counter_clockwise: bool },
+    /// A regular octagon of `side` metres (turning π/4 at each corner, on the spot), otherwise as the square.
+    Octagon { side: Real, laps: u32, counter_clockwise: bool },
+    /// Constant (v, ω) for `duration` seconds: a circle of radius v/ω, open loop.
+    Circle { v: Real, omega: Real, duration: Real },
+    /// Visit `points` in order; with `laps` > 1 the list is driven again from its first point (a closed
+    /// loop), `laps` times in all. It ends at the last point.
+    Waypoints { points: Vec<[Real; 2]>, laps: u32 },
+    /// The segments in order, open loop.
+    Schedule { segments: Vec<Segment> },
+}
+
+/// What the controller may command, and how close counts as arrived at a point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Largest forward speed, m/s.
+    pub v_max: Real,
+    /// Largest turn rate, rad/s.
+    pub omega_max: Real,
+    /// A point is reached when the supplied pose is within this distance, metres.
+    pub goal_tolerance: Real,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    #[error("{field}: {reason}")]
+    Invalid { field: String, reason: String },
+}
+
+impl PlanError {
+    fn invalid(field: &str, reason: impl Into<String>) -> Self {
+        PlanError::Invalid { field: field.into(), reason: reason.into() }
+    }
+}

@@ -1,1 +1,93 @@
-//! Readers and writers for recorded SLAM logs.
+//! Readers and writers for recorded SLAM logs, as plain `f64` records.
+//!
+//! Two formats:
+//! - [`freiburg`]: the Freiburg "Robot Mapping" EKF-SLAM exercise (`world.dat`, `sensor_data.dat`);
+//! - [`utias`]: the UTIAS Multi-Robot Cooperative Localization and Mapping dataset (MRCLAM), with a
+//!   [`utias::replay`] that turns its time-stamped streams into predict/update steps.
+//!
+//! This crate only reads, writes and sequences records: turning them into controls and observations
+//! for a filter is the harness's business. Readers never panic: malformed input is a [`DatasetError`]
+//! naming the file, the 1-based line and what was expected versus found; oddities that a user may
+//! still want to run with are kept as read and reported as [`Warning`]s, so the caller decides.
+//! Writers write full precision (every finite `f64` round-trips bit-exactly) and replace each file
+//! whole (temporary name in the same directory, then rename), so a reader never sees half a file.
+
+mod file;
+mod number;
+mod text;
+
+pub mod freiburg;
+pub mod utias;
+
+use std::fmt;
+
+/// A file that could not be read or written, and where.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{file}:{line}: {message}")]
+pub struct DatasetError {
+    /// The file's path as the caller gave it (or the name passed to a `parse_*` function).
+    pub file: String,
+    /// 1-based line number; 0 when the error concerns the whole file (I/O, empty file, in-memory data).
+    pub line: usize,
+    /// What was expected and what was found.
+    pub message: String,
+}
+
+impl DatasetError {
+    pub(crate) fn new(file: &str, line: usize, message: impl Into<String>) -> Self {
+        Self {
+            file: file.to_owned(),
+            line,
+            message: message.into(),
+        }
+    }
+}
+
+/// What kind of non-fatal oddity a [`Warning`] reports.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum WarningKind {
+    /// A range below zero; the value is kept as read.
+    NegativeRange,
+    /// A bearing outside (−π, π], kept as read (Freiburg: the course-exact mode needs raw values).
+    BearingOutOfRange,
+    /// A bearing outside (−π, π], wrapped into it (UTIAS).
+    BearingWrapped,
+    /// Two odometry rows with the same time stamp: the earlier one lasts zero seconds and is never applied.
+    DuplicateTime,
+    /// Measurements of a barcode that `Barcodes.dat` does not list were skipped (one warning per barcode).
+    UnknownBarcode,
+    /// Measurements stamped before the first odometry row were skipped (one warning for all of them).
+    BeforeFirstOdometry,
+}
+
+/// A non-fatal oddity found while reading: where, what, and what was done about it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Warning {
+    pub file: String,
+    /// 1-based line number; 0 when the warning concerns the whole file.
+    pub line: usize,
+    pub kind: WarningKind,
+    pub message: String,
+}
+
+impl Warning {
+    pub(crate) fn new(
+        file: &str,
+        line: usize,
+        kind: WarningKind,
+        message: impl Into<String>,
+    ) -> Self {
+        Self {
+            file: file.to_owned(),
+            line,
+            kind,
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}:{}: warning: {}", self.file, self.line, self.message)
+    }
+}

@@ -1,0 +1,737 @@
+//! The UTIAS Multi-Robot Cooperative Localization and Mapping dataset (MRCLAM) format.
+//!
+//! One directory holds, for robot `N`, `RobotN_Odometry.dat` (`time v omega`: commanded forward and
+//! angular velocity), `RobotN_Measurement.dat` (`time barcode range bearing`), optionally
+//! `RobotN_Groundtruth.dat` (`time x y theta`), and, shared by all robots, `Landmark_Groundtruth.dat`
+//! (`subject x y sigma_x sigma_y`) and `Barcodes.dat` (`subject barcode`). Columns are separated by
+//! whitespace; blank lines and `#` comment lines are skipped; times are seconds, lengths metres,
+//! angles radians. Subjects 1–5 are the robots, the others landmarks.
+//!
+//! What the reader does with bad input:
+//! - wrong field count, a token that is not a number, NaN or ±inf: error at its line;
+//! - a time stamp earlier than the previous row's (in any time-stamped file): error at its line;
+//!   equal stamps are fine (measurements sharing a stamp are one scan); two odometry rows with the
+//!   same stamp get a [`WarningKind::DuplicateTime`] warning (the earlier one lasts zero seconds);
+//! - a negative range: kept as read, with a [`WarningKind::NegativeRange`] warning (like the
+//!   Freiburg reader; what to do with it is the harness's decision);
+//! - a bearing outside (−π, π]: wrapped into it, with a [`WarningKind::BearingWrapped`] warning;
+//! - a negative landmark standard deviation, a subject or barcode listed twice: error at its line;
+//! - a missing groundtruth file: `groundtruth` is `None`; any other missing file: error.
+//!
+//! Unknown barcodes and measurements of robots are not reading errors: [`replay`] skips and counts them.
+
+use std::collections::HashMap;
+use std::f64::consts::{PI, TAU};
+use std::ops::RangeInclusive;
+use std::path::Path;
+
+use crate::file::{display_name, read_optional_text, read_text, write_whole};
+use crate::freiburg::would_not_read_back;
+use crate::number::{natural, push_real, real};
+use crate::text::{fields_found, records, split};
+use crate::{DatasetError, Warning, WarningKind};
+
+/// Subjects that are robots rather than landmarks.
+pub const ROBOT_SUBJECTS: RangeInclusive<u32> = 1..=5;
+/// The landmark ground-truth file, shared by all robots.
+pub const LANDMARK_FILE: &str = "Landmark_Groundtruth.dat";
+/// The subject-to-barcode table, shared by all robots.
+pub const BARCODE_FILE: &str = "Barcodes.dat";
+
+/// `RobotN_Odometry.dat`.
+pub fn odometry_file(robot: u32) -> String {
+    format!("Robot{robot}_Odometry.dat")
+}
+/// `RobotN_Measurement.dat`.
+pub fn measurement_file(robot: u32) -> String {
+    format!("Robot{robot}_Measurement.dat")
+}
+/// `RobotN_Groundtruth.dat`.
+pub fn groundtruth_file(robot: u32) -> String {
+    format!("Robot{robot}_Groundtruth.dat")
+}
+
+/// Commanded forward velocity `v` (m/s) and angular velocity `omega` (rad/s) from `time` on.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OdometryRow {
+    pub time: f64,
+    pub v: f64,
+    pub omega: f64,
+}
+
+/// A range-bearing measurement of whatever carries `barcode`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeasurementRow {
+    pub time: f64,
+    pub barcode: u32,
+    pub range: f64,
+    pub bearing: f64,
+}
+
+/// A ground-truth robot pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseRow {
+    pub time: f64,
+    pub x: f64,
+    pub y: f64,
+    pub theta: f64,
+}
+
+/// A landmark's surveyed position and the standard deviations of that survey.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LandmarkRow {
+    pub subject: u32,
+    pub x: f64,
+    pub y: f64,
+    pub sigma_x: f64,
+    pub sigma_y: f64,
+}
+
+/// Which barcode a subject carries.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BarcodeRow {
+    pub subject: u32,
+    pub barcode: u32,
+}
+
+/// Everything recorded for one robot, in file order, and the oddities found while reading.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Log {
+    pub robot: u32,
+    pub odometry: Vec<OdometryRow>,
+    pub measurements: Vec<MeasurementRow>,
+    pub groundtruth: Option<Vec<PoseRow>>,
+    pub landmarks: Vec<LandmarkRow>,
+    pub barcodes: Vec<BarcodeRow>,
+    pub warnings: Vec<Warning>,
+}
+
+/// Reads `RobotN_Odometry.dat`, `RobotN_Measurement.dat`, optional `RobotN_Groundtruth.dat`,
+/// `Landmark_Groundtruth.dat` and `Barcodes.dat` from `dir`. Errors name the file as `dir`/name.
+pub fn read(dir: &Path, robot: u32) -> Result<Log, DatasetError> {
+    let odometry_path = dir.join(odometry_file(robot));
+    let (odometry, mut warnings) =
+        parse_odometry(&read_text(&odometry_path)?, &display_name(&odometry_path))?;
+    let measurement_path = dir.join(measurement_file(robot));
+    let (measurements, measurement_warnings) = parse_measurements(
+        &read_text(&measurement_path)?,
+        &display_name(&measurement_path),
+    )?;
+    warnings.extend(measurement_warnings);
+    let groundtruth_path = dir.join(groundtruth_file(robot));
+    let groundtruth = read_optional_text(&groundtruth_path)?
+        .map(|text| parse_groundtruth(&text, &display_name(&groundtruth_path)))
+        .transpose()?;
+    let landmark_path = dir.join(LANDMARK_FILE);
+    let landmarks = parse_landmarks(&read_text(&landmark_path)?, &display_name(&landmark_path))?;
+    let barcode_path = dir.join(BARCODE_FILE);
+    let barcodes = parse_barcodes(&read_text(&barcode_path)?, &display_name(&barcode_path))?;
+    Ok(Log {
+        robot,
+        odometry,
+        measurements,
+        groundtruth,
+        landmarks,
+        barcodes,
+        warnings,
+    })
+}
+
+/// Parses an odometry file (`time v omega`).
+pub fn parse_odometry(
+    text: &str,
+    file: &str,
+) -> Result<(Vec<OdometryRow>, Vec<Warning>), DatasetError> {
+    let mut rows = Vec::new();
+    let mut warnings = Vec::new();
+    let mut order = TimeOrder::default();
+    for record in records(text) {
+        let line = record.line;
+        let [time, v, omega] = fields::<3>(record.text, "`time v omega`", file, line)?;
+        let time = real(time, "`time`", file, line)?;
+        if let Some(previous_line) = order.check(time, file, line)? {
+            warnings.push(Warning::new(
+                file,
+                line,
+                WarningKind::DuplicateTime,
+                format!(
+                    "time {time} repeats line {previous_line}'s; the earlier row lasts zero seconds"
+                ),
+            ));
+        }
+        rows.push(OdometryRow {
+            time,
+            v: real(v, "`v`", file, line)?,
+            omega: real(omega, "`omega`", file, line)?,
+        });
+    }
+    Ok((rows, warnings))
+}
+
+/// Parses a measurement file (`time barcode range bearing`).
+pub fn parse_measurements(
+    text: &str,
+    file: &str,
+) -> Result<(Vec<MeasurementRow>, Vec<Warning>), DatasetError> {
+    let mut rows = Vec::new();
+    let mut warnings = Vec::new();
+    let mut order = TimeOrder::default();
+    for record in records(text) {
+        let line = record.line;
+        let [time, barcode, range, bearing] =
+            fields::<4>(record.text, "`time barcode range bearing`", file, line)?;
+        let time = real(time, "`time`", file, line)?;
+        order.check(time, file, line)?;
+        let barcode = natural(barcode, "the `barcode`", file, line)?;
+        let range = real(range, "`range`", file, line)?;
+        let mut bearing = real(bearing, "`bearing`", file, line)?;
+        if range < 0.0 {
+            warnings.push(Warning::new(
+                file,
+                line,
+                WarningKind::NegativeRange,
+                format!("range {range} of barcode {barcode} is negative; kept as read"),
+            ));
+        }
+        if !(bearing > -PI && bearing <= PI) {
+            let wrapped = wrap_angle(bearing);
+            warnings.push(Warning::new(
+                file,
+                line,
+                WarningKind::BearingWrapped,
+                format!("bearing {bearing} of barcode {barcode} is outside (-pi, pi]; wrapped to {wrapped}"),
+            ));
+            bearing = wrapped;
+        }
+        rows.push(MeasurementRow {
+            time,
+            barcode,
+            range,
+            bearing,
+        });
+    }
+    Ok((rows, warnings))
+}
+
+/// Parses a robot ground-truth file (`time x y theta`).
+pub fn parse_groundtruth(text: &str, file: &str) -> Result<Vec<PoseRow>, DatasetError> {
+    let mut rows = Vec::new();
+    let mut order = TimeOrder::default();
+    for record in records(text) {
+        let line = record.line;
+        let [time, x, y, theta] = fields::<4>(record.text, "`time x y theta`", file, line)?;
+        let time = real(time, "`time`", file, line)?;
+        order.check(time, file, line)?;
+        rows.push(PoseRow {
+            time,
+            x: real(x, "`x`", file, line)?,
+            y: real(y, "`y`", file, line)?,
+            theta: real(theta, "`theta`", file, line)?,
+        });
+    }
+    Ok(rows)
+}
+
+/// Parses `Landmark_Groundtruth.dat` (`subject x y sigma_x sigma_y`).
+pub fn parse_landmarks(text: &str, file: &str) -> Result<Vec<LandmarkRow>, DatasetError> {
+    let mut rows = Vec::new();
+    let mut subjects = Once::default();
+    for record in records(text) {
+        let line = record.line;
+        let [subject, x, y, sigma_x, sigma_y] =
+            fields::<5>(record.text, "`subject x y sigma_x sigma_y`", file, line)?;
+        let subject = natural(subject, "the `subject`", file, line)?;
+        subjects.check(subject, "subject", file, line)?;
+        rows.push(LandmarkRow {
+            subject,
+            x: real(x, "`x`", file, line)?,
+            y: real(y, "`y`", file, line)?,
+            sigma_x: deviation(sigma_x, "`sigma_x`", file, line)?,
+            sigma_y: deviation(sigma_y, "`sigma_y`", file, line)?,
+        });
+    }
+    Ok(rows)
+}
+
+/// Parses `Barcodes.dat` (`subject barcode`).
+pub fn parse_barcodes(text: &str, file: &str) -> Result<Vec<BarcodeRow>, DatasetError> {
+    let mut rows = Vec::new();
+    let mut subjects = Once::default();
+    let mut barcodes = Once::default();
+    for record in records(text) {
+        let line = record.line;
+        let [subject, barcode] = fields::<2>(record.text, "`subject barcode`", file, line)?;
+        let subject = natural(subject, "the `subject`", file, line)?;
+        let barcode = natural(barcode, "the `barcode`", file, line)?;
+        subjects.check(subject, "subject", file, line)?;
+        barcodes.check(barcode, "barcode", file, line)?;
+        rows.push(BarcodeRow { subject, barcode });
+    }
+    Ok(rows)
+}
+
+/// Writes the log's files into `dir` under their usual names, at full precision, each file whole.
+/// `groundtruth: None` writes no groundtruth file (an existing one is left as it is). Refuses,
+/// before writing anything, what [`read`] would reject (non-finite values, time going backwards,
+/// negative standard deviations, repeated subjects or barcodes).
+pub fn write(dir: &Path, log: &Log) -> Result<(), DatasetError> {
+    type Check = fn(&str, &str) -> Result<(), DatasetError>;
+    let robot = log.robot;
+    let mut files: Vec<(String, String, Check)> = vec![
+        (
+            odometry_file(robot),
+            odometry_text(&log.odometry),
+            |text, file| parse_odometry(text, file).map(drop),
+        ),
+        (
+            measurement_file(robot),
+            measurement_text(&log.measurements),
+            |text, file| parse_measurements(text, file).map(drop),
+        ),
+        (
+            LANDMARK_FILE.to_owned(),
+            landmark_text(&log.landmarks),
+            |text, file| parse_landmarks(text, file).map(drop),
+        ),
+        (
+            BARCODE_FILE.to_owned(),
+            barcode_text(&log.barcodes),
+            |text, file| parse_barcodes(text, file).map(drop),
+        ),
+    ];
+    if let Some(groundtruth) = &log.groundtruth {
+        files.push((
+            groundtruth_file(robot),
+            groundtruth_text(groundtruth),
+            |text, file| parse_groundtruth(text, file).map(drop),
+        ));
+    }
+    for (name, text, check) in &files {
+        check(text, &display_name(&dir.join(name))).map_err(would_not_read_back)?;
+    }
+    for (name, text, _) in &files {
+        write_whole(&dir.join(name), text)?;
+    }
+    Ok(())
+}
+
+/// One replay step: predict with (`v`, `omega`) over `dt` from the previous step's time, then apply
+/// `sightings` (those stamped exactly `time`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ReplayStep {
+    pub time: f64,
+    pub v: f64,
+    pub omega: f64,
+    pub dt: f64,
+    pub sightings: Vec<Sighting>,
+}
+
+/// A measurement translated from barcode to landmark subject.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sighting {
+    pub subject: u32,
+    pub range: f64,
+    pub bearing: f64,
+}
+
+/// A log turned into a time-ordered schedule of predict/update steps, and what was left out.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Replay {
+    pub steps: Vec<ReplayStep>,
+    /// Measurements of subjects 1–5 (other robots), not landmarks.
+    pub skipped_robot_measurements: usize,
+    /// Measurements of barcodes that `Barcodes.dat` does not list.
+    pub skipped_unknown_barcodes: usize,
+    /// Measurements stamped before the first odometry row.
+    pub skipped_before_first_odometry: usize,
+    /// One per unknown barcode, and one for all measurements before the first odometry row.
+    pub warnings: Vec<Warning>,
+}
+
+/// Turns a log into a time-ordered schedule of steps.
+///
+/// Odometry row `i` holds its (`v`, `omega`) over [t_i, t_{i+1}); the last row holds until the last
+/// measurement. A step is made at every odometry stamp and at every measurement stamp that carries a
+/// landmark sighting; measurements with equal stamps share one step, and a measurement at an
+/// odometry stamp shares that stamp's step. Each step predicts from the previous step's time with
+/// the row in force over that interval, so a measurement between two odometry stamps splits the
+/// row's interval into two steps whose `dt`s add up to it exactly.
+///
+/// The first step sits at the first odometry stamp with `dt = 0` and zero velocities (nothing is
+/// known before it) and carries the sightings stamped exactly there. Measurements before the first
+/// odometry stamp cannot be placed on the robot's path: they are skipped, counted, and reported in
+/// one warning. Measurements of robots (subjects 1–5) and of unknown barcodes are skipped and counted.
+///
+/// Errors: no odometry rows; non-finite or decreasing time stamps; a barcode listed for two
+/// subjects. (A log from [`read`] has none of the last two; a log built in memory may.)
+pub fn replay(log: &Log) -> Result<Replay, DatasetError> {
+    let odometry_name = odometry_file(log.robot);
+    let measurement_name = measurement_file(log.robot);
+    let odometry = &log.odometry;
+    let Some(first) = odometry.first() else {
+        return Err(DatasetError::new(
+            &odometry_name,
+            0,
+            "expected at least one odometry row, found none",
+        ));
+    };
+    check_times(odometry.iter().map(|row| row.time), &odometry_name)?;
+    check_times(
+        log.measurements.iter().map(|row| row.time),
+        &measurement_name,
+    )?;
+    let start = first.time;
+
+    let subject_of = barcode_table(&log.barcodes)?;
+    let mut sightings: Vec<(f64, Sighting)> = Vec::with_capacity(log.measurements.len());
+    let mut skipped_robot_measurements = 0;
+    let mut skipped_before_first_odometry = 0;
+    let mut unknown: Vec<(u32, usize)> = Vec::new();
+    for row in &log.measurements {
+        if row.time < start {
+            skipped_before_first_odometry += 1;
+            continue;
+        }
+        match subject_of.get(&row.barcode) {
+            None => match unknown
+                .iter_mut()
+                .find(|(barcode, _)| *barcode == row.barcode)
+            {
+                Some((_, count)) => *count += 1,
+                None => unknown.push((row.barcode, 1)),
+            },
+            Some(subject) if ROBOT_SUBJECTS.contains(subject) => skipped_robot_measurements += 1,
+            Some(&subject) => {
+                sightings.push((
+                    row.time,
+                    Sighting {
+                        subject,
+                        range: row.range,
+                        bearing: row.bearing,
+                    },
+                ));
+            }
+        }
+    }
+
+    let mut warnings = Vec::new();
+    if skipped_before_first_odometry > 0 {
+        warnings.push(Warning::new(
+            &measurement_name,
+            0,
+            WarningKind::BeforeFirstOdometry,
+            format!("{skipped_before_first_odometry} measurements before the first odometry time {start} s skipped"),
+        ));
+    }
+    for &(barcode, count) in &unknown {
+        warnings.push(Warning::new(
+            &measurement_name,
+            0,
+            WarningKind::UnknownBarcode,
+            format!("barcode {barcode} is not in {BARCODE_FILE}: {count} measurements skipped"),
+        ));
+    }
+
+    let steps = schedule(odometry, &sightings);
+    Ok(Replay {
+        steps,
+        skipped_robot_measurements,
+        skipped_unknown_barcodes: unknown.iter().map(|&(_, count)| count).sum(),
+        skipped_before_first_odometry,
+        warnings,
+    })
+}
+
+/// Merges the odometry stamps and the (time-ordered, none before the first odometry stamp)
+/// sightings into steps. Each round moves past at least one stamp, so it ends.
+fn schedule(odometry: &[OdometryRow], sightings: &[(f64, Sighting)]) -> Vec<ReplayStep> {
+    let mut steps = Vec::with_capacity(odometry.len() + sightings.len());
+    let Some(first) = odometry.first() else {
+        return steps;
+    };
+    let mut time = first.time;
+    let mut active = in_force(odometry, 0, time);
+    let mut pending = 0;
+    let at_start = take_at(sightings, &mut pending, time);
+    steps.push(ReplayStep {
+        time,
+        v: 0.0,
+        omega: 0.0,
+        dt: 0.0,
+        sightings: at_start,
+    });
+    loop {
+        let next_odometry = odometry.get(active + 1).map(|row| row.time);
+        let next_sighting = sightings.get(pending).map(|&(stamp, _)| stamp);
+        let next = match (next_odometry, next_sighting) {
+            (Some(a), Some(b)) => a.min(b),
+            (Some(a), None) | (None, Some(a)) => a,
+            (None, None) => break,
+        };
+        let control = odometry[active];
+        let at_next = take_at(sightings, &mut pending, next);
+        steps.push(ReplayStep {
+            time: next,
+            v: control.v,
+            omega: control.omega,
+            dt: next - time,
+            sightings: at_next,
+        });
+        time = next;
+        active = in_force(odometry, active, time);
+    }
+    steps
+}
+
+/// The odometry row in force from `time` on: the last one stamped at or before it, searching from `active`.
+fn in_force(odometry: &[OdometryRow], mut active: usize, time: f64) -> usize {
+    while odometry.get(active + 1).is_some_and(|row| row.time <= time) {
+        active += 1;
+    }
+    active
+}
+
+/// The sightings stamped exactly `time`, from `pending` on; moves `pending` past them.
+fn take_at(sightings: &[(f64, Sighting)], pending: &mut usize, time: f64) -> Vec<Sighting> {
+    let begin = *pending;
+    while sightings
+        .get(*pending)
+        .is_some_and(|&(stamp, _)| stamp == time)
+    {
+        *pending += 1;
+    }
+    sightings[begin..*pending]
+        .iter()
+        .map(|&(_, sighting)| sighting)
+        .collect()
+}
+
+/// Barcode → subject; a barcode listed for two different subjects is an error.
+fn barcode_table(rows: &[BarcodeRow]) -> Result<HashMap<u32, u32>, DatasetError> {
+    let mut table = HashMap::with_capacity(rows.len());
+    for row in rows {
+        if let Some(other) = table.insert(row.barcode, row.subject)
+            && other != row.subject
+        {
+            return Err(DatasetError::new(
+                BARCODE_FILE,
+                0,
+                format!(
+                    "expected one subject per barcode, found barcode {} for subjects {other} and {}",
+                    row.barcode, row.subject
+                ),
+            ));
+        }
+    }
+    Ok(table)
+}
+
+/// Checks in-memory time stamps: finite and never decreasing (rows are numbered from 1).
+fn check_times(times: impl Iterator<Item = f64>, file: &str) -> Result<(), DatasetError> {
+    let mut previous = f64::NEG_INFINITY;
+    for (index, time) in times.enumerate() {
+        if !time.is_finite() {
+            return Err(DatasetError::new(
+                file,
+                0,
+                format!("expected finite times, found {time} in row {}", index + 1),
+            ));
+        }
+        if time < previous {
+            return Err(DatasetError::new(
+                file,
+                0,
+                format!(
+                    "expected times in order, found {time} after {previous} in row {}",
+                    index + 1
+                ),
+            ));
+        }
+        previous = time;
+    }
+    Ok(())
+}
+
+/// Wraps an angle into (−π, π].
+fn wrap_angle(angle: f64) -> f64 {
+    // `rem_euclid` lands in [0, 2π); 2π is exactly twice π in f64, so −π maps to π exactly.
+    let wrapped = angle.rem_euclid(TAU);
+    if wrapped > PI { wrapped - TAU } else { wrapped }
+}
+
+/// Rejects time stamps that go backwards; reports the line of the previous row when the stamp repeats.
+#[derive(Default)]
+struct TimeOrder {
+    previous: Option<(f64, usize)>,
+}
+
+impl TimeOrder {
+    fn check(&mut self, time: f64, file: &str, line: usize) -> Result<Option<usize>, DatasetError> {
+        let repeated = match self.previous {
+            Some((previous, previous_line)) if time < previous => {
+                return Err(DatasetError::new(
+                    file,
+                    line,
+                    format!(
+                        "expected time stamps in order, found {time} after {previous} (line {previous_line})"
+                    ),
+                ));
+            }
+            Some((previous, previous_line)) if time == previous => Some(previous_line),
+            _ => None,
+        };
+        self.previous = Some((time, line));
+        Ok(repeated)
+    }
+}
+
+/// Rejects a value seen before in the same file.
+#[derive(Default)]
+struct Once {
+    first_line: HashMap<u32, usize>,
+}
+
+impl Once {
+    fn check(
+        &mut self,
+        value: u32,
+        what: &str,
+        file: &str,
+        line: usize,
+    ) -> Result<(), DatasetError> {
+        match self.first_line.insert(value, line) {
+            Some(first) => Err(DatasetError::new(
+                file,
+                line,
+                format!(
+                    "expected each {what} once, found {what} {value} again (first at line {first})"
+                ),
+            )),
+            None => Ok(()),
+        }
+    }
+}
+
+fn fields<'a, const N: usize>(
+    text: &'a str,
+    shape: &str,
+    file: &str,
+    line: usize,
+) -> Result<[&'a str; N], DatasetError> {
+    split::<N>(text).map_err(|found| {
+        DatasetError::new(
+            file,
+            line,
+            format!("expected {shape}, found {}", fields_found(found)),
+        )
+    })
+}
+
+fn deviation(token: &str, what: &str, file: &str, line: usize) -> Result<f64, DatasetError> {
+    let value = real(token, what, file, line)?;
+    if value < 0.0 {
+        return Err(DatasetError::new(
+            file,
+            line,
+            format!("expected a non-negative standard deviation for {what}, found `{token}`"),
+        ));
+    }
+    Ok(value)
+}
+
+/// A header comment line, then one tab-separated row per item.
+fn table<T>(header: &str, rows: &[T], mut row: impl FnMut(&mut String, &T)) -> String {
+    let mut text = String::with_capacity(header.len() + 1 + 48 * rows.len());
+    text.push_str(header);
+    text.push('\n');
+    for item in rows {
+        row(&mut text, item);
+        text.push('\n');
+    }
+    text
+}
+
+fn push_columns(text: &mut String, values: &[f64]) {
+    for (index, &value) in values.iter().enumerate() {
+        if index > 0 {
+            text.push('\t');
+        }
+        push_real(text, value);
+    }
+}
+
+fn odometry_text(rows: &[OdometryRow]) -> String {
+    table(
+        "# Time [s]\tforward velocity [m/s]\tangular velocity [rad/s]",
+        rows,
+        |text, row| {
+            push_columns(text, &[row.time, row.v, row.omega]);
+        },
+    )
+}
+
+fn measurement_text(rows: &[MeasurementRow]) -> String {
+    table(
+        "# Time [s]\tBarcode #\trange [m]\tbearing [rad]",
+        rows,
+        |text, row| {
+            push_columns(text, &[row.time]);
+            text.push('\t');
+            text.push_str(&row.barcode.to_string());
+            text.push('\t');
+            push_columns(text, &[row.range, row.bearing]);
+        },
+    )
+}
+
+fn groundtruth_text(rows: &[PoseRow]) -> String {
+    table(
+        "# Time [s]\tx [m]\ty [m]\torientation [rad]",
+        rows,
+        |text, row| {
+            push_columns(text, &[row.time, row.x, row.y, row.theta]);
+        },
+    )
+}
+
+fn landmark_text(rows: &[LandmarkRow]) -> String {
+    table(
+        "# Subject #\tx [m]\ty [m]\tx std-dev [m]\ty std-dev [m]",
+        rows,
+        |text, row| {
+            text.push_str(&row.subject.to_string());
+            text.push('\t');
+            push_columns(text, &[row.x, row.y, row.sigma_x, row.sigma_y]);
+        },
+    )
+}
+
+fn barcode_text(rows: &[BarcodeRow]) -> String {
+    table("# Subject #\tBarcode #", rows, |text, row| {
+        text.push_str(&format!("{}\t{}", row.subject, row.barcode));
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_angle_lands_in_half_open_interval() {
+        assert_eq!(wrap_angle(PI).to_bits(), PI.to_bits());
+        assert_eq!(wrap_angle(-PI).to_bits(), PI.to_bits());
+        assert_eq!(wrap_angle(3.0 * PI).to_bits(), PI.to_bits());
+        let just_over = 3.2111162053;
+        let wrapped = wrap_angle(just_over);
+        assert!((wrapped - (just_over - TAU)).abs() <= 4.0 * f64::EPSILON * TAU);
+        for angle in [-100.0, -7.0, -3.2, 0.0, 1.0, 3.15, 6.3, 1e6] {
+            let wrapped = wrap_angle(angle);
+            assert!(wrapped > -PI && wrapped <= PI, "{angle} -> {wrapped}");
+            let turns = (angle - wrapped) / TAU;
+            assert!(
+                (turns - turns.round()).abs() < 1e-9,
+                "{angle} -> {wrapped} is not a whole number of turns away"
+            );
+        }
+    }
+}

@@ -1,0 +1,10 @@
+//! Integration tests of `ekfslam-datasets`: the shipped Freiburg data, hand-written UTIAS fixtures,
+//! write/read round trips and arbitrary input.
+
+mod util;
+
+mod arbitrary_input;
+mod freiburg;
+mod round_trip;
+mod utias;
+mod utias_bad_input;

@@ -1,0 +1,37 @@
+//! Helpers shared by the integration tests.
+
+use std::path::{Path, PathBuf};
+
+use proptest::test_runner::Config;
+
+/// The Freiburg exercise data shipped with the project.
+pub fn freiburg_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/data/freiburg")
+}
+
+/// The hand-written UTIAS fixtures.
+pub fn utias_fixture_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/utias")
+}
+
+/// A fresh temporary directory holding a copy of the UTIAS fixtures.
+pub fn utias_copy() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().expect("temporary directory");
+    for entry in std::fs::read_dir(utias_fixture_dir()).expect("fixture directory") {
+        let entry = entry.expect("fixture entry");
+        std::fs::copy(entry.path(), dir.path().join(entry.file_name())).expect("copy fixture");
+    }
+    dir
+}
+
+/// `cases` property-test cases, unless `PROPTEST_CASES` says otherwise.
+pub fn proptest_config(cases: u32) -> Config {
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|text| text.parse().ok())
+        .unwrap_or(cases);
+    Config {
+        failure_persistence: None,
+        ..Config::with_cases(cases)
+    }
+}

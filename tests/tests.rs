@@ -1,1 +1,8 @@
+//! End-to-end tests of the `ekfslam` binary and the harness: one test binary, modules by topic.
 
+mod util;
+
+mod cli;
+mod datasets;
+mod mc;
+mod recording;

@@ -1,1 +1,265 @@
-fn main() {}
+//! `ekfslam`: argument parsing, printing and exit codes. The work lives in `ekfslam-harness`.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+use ekfslam_harness::{app, export, mc};
+use ekfslam_harness::recorder::Sink;
+use ekfslam_harness::scenario::Override;
+
+#[derive(Parser)]
+#[command(name = "ekfslam", version, about = "EKF-SLAM testbench: simulate, filter, measure and look (Rerun)")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Check scenario files; exits non-zero with file:line:column messages on any error.
+    Validate {
+        /// Scenario files (TOML), or built-in names.
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+    },
+    /// List the built-in scenarios.
+    List,
+    /// Run one scenario: simulate (or replay), filter, report, record.
+    Run(RunArgs),
+    /// Monte-Carlo consistency: M runs in parallel, average NEES/NIS per step against χ² bounds, a verdict.
+    Mc(McArgs),
+    /// Write a simulated run as a recorded data set (UTIAS MRCLAM or Freiburg format), full precision.
+    Export(ExportArgs),
+}
+
+#[derive(Args)]
+struct McArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    /// Number of independent runs M (seeds derived from the base seed and the run index).
+    #[arg(long, default_value_t = 50)]
+    runs: usize,
+    /// Worker threads (default: one per core). Results are bit-identical for any value.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Confidence of the two-sided χ² bounds, in (0, 1).
+    #[arg(long, default_value_t = 0.95)]
+    confidence: f64,
+    /// Exit with code 1 when the overall verdict is not `consistent`.
+    #[arg(long)]
+    check: bool,
+    #[command(flatten)]
+    viewer: ViewerArgs,
+}
+
+#[derive(Clone, Copy, clap::ValueEnum)]
+enum ExportFormat {
+    /// RobotN_Odometry.dat, RobotN_Measurement.dat, RobotN_Groundtruth.dat, Landmark_Groundtruth.dat, Barcodes.dat
+    Utias,
+    /// world.dat and sensor_data.dat (odometry increments; no trajectory truth)
+    Freiburg,
+}
+
+#[derive(Args)]
+struct ExportArgs {
+    /// Scenario file (TOML), or a built-in name.
+    scenario: PathBuf,
+    #[arg(long, value_enum)]
+    format: ExportFormat,
+    /// Folder to write into.
+    #[arg(long, value_name = "DIR")]
+    out: PathBuf,
+    /// Seed of all random streams (overrides the scenario's `seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Maximum number of steps.
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Override any scenario value, e.g. `--set sensor.clutter_rate=0`. Repeatable.
+    #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+    sets: Vec<Override>,
+}
+
+#[derive(Args)]
+struct ScenarioArgs {
+    /// Scenario file (TOML), or a built-in name (see `ekfslam list`).
+    scenario: PathBuf,
+    /// Seed of all random streams (overrides the scenario's `seed`).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Maximum number of steps (overrides the scenario's `steps`).
+    #[arg(long)]
+    steps: Option<u64>,
+    /// Override any scenario value, e.g. `--set sensor.fov_deg=90` (validated like the file). Repeatable.
+    #[arg(long = "set", value_name = "KEY.PATH=VALUE")]
+    sets: Vec<Override>,
+    /// Write results (summary.json, steps.csv, scenario.toml, timing.json, the .rrd) into this folder.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+struct ViewerArgs {
+    /// Start a Rerun viewer and stream to it live (needs `rerun` on PATH: `pip install rerun-sdk==0.36.3`).
+    #[arg(long, conflicts_with_all = ["connect", "save", "no_record"])]
+    spawn: bool,
+    /// Stream to a running Rerun viewer (default URL: the local viewer).
+    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "", conflicts_with_all = ["save", "no_record"])]
+    connect: Option<String>,
+    /// Write the recording to this .rrd file (default: <scenario name>.rrd beside the results).
+    #[arg(long, value_name = "FILE.rrd", conflicts_with = "no_record")]
+    save: Option<PathBuf>,
+    /// Do not record.
+    #[arg(long)]
+    no_record: bool,
+}
+
+impl ViewerArgs {
+    fn sink(&self) -> Option<Sink> {
+        if self.spawn {
+            Some(Sink::Spawn)
+        } else if let Some(url) = &self.connect {
+            Some(Sink::Connect((!url.is_empty()).then(|| url.clone())))
+        } else {
+            self.save.clone().map(Sink::Save)
+        }
+    }
+}
+
+#[derive(Args)]
+struct RunArgs {
+    #[command(flatten)]
+    scenario: ScenarioArgs,
+    #[command(flatten)]
+    viewer: ViewerArgs,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Validate { files } => validate(&files),
+        Command::List => {
+            for (name, text) in app::BUILTINS {
+                let description = app::scenario_source(std::path::Path::new(name))
+                    .ok()
+                    .and_then(|src| ekfslam_harness::scenario::load(&src, &[]).ok())
+                    .map(|s| s.description)
+                    .unwrap_or_else(|| text.lines().next().unwrap_or("").to_string());
+                println!("{name:<14} {description}");
+            }
+            ExitCode::SUCCESS
+        }
+        Command::Run(args) => report(run(args)),
+        Command::Mc(args) => match mc(args) {
+            Ok(code) => code,
+            Err(e) => report(Err(e)),
+        },
+        Command::Export(args) => report(export(args)),
+    }
+}
+
+fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
+    anyhow::ensure!(args.runs >= 1, "--runs must be >= 1");
+    anyhow::ensure!(
+        args.confidence > 0.0 && args.confidence < 1.0,
+        "--confidence {} must be in (0, 1), e.g. 0.95",
+        args.confidence
+    );
+    let s = args.scenario;
+    let req = mc::McRequest {
+        scenario: s.scenario,
+        runs: args.runs,
+        threads: args.threads,
+        seed: s.seed,
+        confidence: args.confidence,
+        steps: s.steps,
+        sets: s.sets,
+        out: s.out,
+        sink: args.viewer.sink(),
+        no_record: args.viewer.no_record,
+        progress: std::io::stderr().is_terminal(),
+    };
+    let outcome = mc::run(&req)?;
+    println!("{}", mc::format_summary(&outcome.summary, &outcome.timing));
+    for f in &outcome.files {
+        println!("wrote {}", f.display());
+    }
+    if let Some(rrd) = &outcome.rrd {
+        println!("wrote {} — open it with `rerun {}`", rrd.display(), rrd.display());
+    }
+    let consistent = outcome.summary.verdict == mc::Verdict::Consistent;
+    Ok(if args.check && !consistent { ExitCode::from(1) } else { ExitCode::SUCCESS })
+}
+
+fn export(args: ExportArgs) -> anyhow::Result<()> {
+    let format = match args.format {
+        ExportFormat::Utias => export::Format::Utias,
+        ExportFormat::Freiburg => export::Format::Freiburg,
+    };
+    let o = export::export(&args.scenario, args.seed, args.steps, &args.sets, format, &args.out)?;
+    println!("exported {} steps, {} sightings", o.steps, o.sightings);
+    if o.skipped_without_id > 0 {
+        println!("left out {} detections without an id (clutter or anonymous): the format cannot carry them", o.skipped_without_id);
+    }
+    for f in &o.files {
+        println!("wrote {}", f.display());
+    }
+    Ok(())
+}
+
+fn report(r: anyhow::Result<()>) -> ExitCode {
+    match r {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn validate(files: &[PathBuf]) -> ExitCode {
+    let mut failed = false;
+    for (path, result) in app::validate(files) {
+        match result {
+            Ok(()) => println!("ok: {}", path.display()),
+            Err(e) => {
+                failed = true;
+                eprintln!("error: {e}");
+            }
+        }
+    }
+    if failed { ExitCode::from(2) } else { ExitCode::SUCCESS }
+}
+
+fn run(args: RunArgs) -> anyhow::Result<()> {
+    let s = args.scenario;
+    let req = app::RunRequest {
+        scenario: s.scenario,
+        seed: s.seed,
+        steps: s.steps,
+        sets: s.sets,
+        out: s.out,
+        sink: args.viewer.sink(),
+        no_record: args.viewer.no_record,
+    };
+    let interactive = std::io::stderr().is_terminal();
+    let progress = |k: u64| {
+        if k % 100 == 0 {
+            eprint!("\rstep {k}");
+        }
+    };
+    let outcome = app::run(&req, if interactive { Some(&progress) } else { None })?;
+    if interactive {
+        eprint!("\r");
+    }
+    println!("{}", app::format_summary(&outcome.summary, &outcome.timing));
+    for f in &outcome.files {
+        println!("wrote {}", f.display());
+    }
+    if let Some(rrd) = &outcome.rrd {
+        println!("wrote {} — open it with `rerun {}` (viewer: `pip install rerun-sdk==0.36.3`)", rrd.display(), rrd.display());
+    }
+    Ok(())
+}

@@ -1,0 +1,241 @@
+//! The commands behind the binary: `validate`, `list`, `run`. The binary only parses arguments and prints.
+
+use std::path::{Path, PathBuf};
+
+use ekfslam_recorder as rec;
+use serde::Serialize;
+
+use crate::metrics::Totals;
+use crate::output::{self, OutputError};
+use crate::runner::{self, RunError, RunOptions, Timing};
+use crate::scenario::{self, Override, Scenario, ScenarioError, Source as ScenarioSource};
+use crate::source::{SimSource, Source, SourceError};
+
+/// The version written into result files.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");
+
+/// The scenarios shipped with ekfslam (usable by name wherever a scenario file is expected).
+pub const BUILTINS: &[(&str, &str)] = &[
+    ("square", include_str!("../../../scenarios/square.toml")),
+    ("octagon", include_str!("../../../scenarios/octagon.toml")),
+    ("loop_closure", include_str!("../../../scenarios/loop_closure.toml")),
+    ("freiburg", include_str!("../../../scenarios/freiburg.toml")),
+];
+
+/// Any failure of a command, with a message for the user.
+#[derive(Debug, thiserror::Error)]
+pub enum AppError {
+    #[error("{0}")]
+    Scenario(#[from] ScenarioError),
+    #[error("{0}")]
+    Source(#[from] SourceError),
+    #[error("{0}")]
+    Run(#[from] RunError),
+    #[error("{0}")]
+    Output(#[from] OutputError),
+    #[error("{0}")]
+    Recorder(#[from] rec::RecorderError),
+}
+
+/// Reads a scenario from a file, or a built-in one by name when no such file exists.
+pub fn scenario_source(arg: &Path) -> Result<ScenarioSource, ScenarioError> {
+    if !arg.exists() {
+        if let Some((name, text)) = BUILTINS.iter().find(|(n, _)| Path::new(n) == arg) {
+            return Ok(ScenarioSource {
+                name: format!("{name} (built-in)"),
+                // Data files of built-ins are found in the source tree's `scenarios/`.
+                base_dir: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios")),
+                text: (*text).to_string(),
+            });
+        }
+    }
+    ScenarioSource::read(arg)
+}
+
+/// Loads and validates a scenario with `--seed`, `--steps` and `--set` applied (in that order).
+pub fn load_scenario(
+    arg: &Path,
+    seed: Option<u64>,
+    steps: Option<u64>,
+    sets: &[Override],
+) -> Result<Scenario, ScenarioError> {
+    let source = scenario_source(arg)?;
+    let mut overrides = Vec::new();
+    if let Some(s) = seed {
+        overrides.push(Override { key: "seed".into(), value: s.to_string() });
+    }
+    if let Some(n) = steps {
+        overrides.push(Override { key: "steps".into(), value: n.to_string() });
+    }
+    overrides.extend_from_slice(sets);
+    scenario::load(&source, &overrides)
+}
+
+/// The data source a scenario names, for a given seed.
+pub fn make_source(s: &Scenario, seed: u64) -> Result<Box<dyn Source>, SourceError> {
+    match &s.dataset {
+        Some(d) => crate::dataset::open(s, d),
+        None => Ok(Box::new(SimSource::new(s, seed)?)),
+    }
+}
+
+/// Checks scenario files: one result per file.
+pub fn validate(paths: &[PathBuf]) -> Vec<(PathBuf, Result<(), AppError>)> {
+    paths
+        .iter()
+        .map(|p| {
+            let r = load_scenario(p, None, None, &[])
+                .map_err(AppError::from)
+                .and_then(|s| make_source(&s, s.seed).map(|_| ()).map_err(AppError::from));
+            (p.clone(), r)
+        })
+        .collect()
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    pub scenario: String,
+    pub seed: u64,
+    pub source: String,
+    #[serde(flatten)]
+    pub totals: Totals,
+    pub version: &'static str,
+}
+
+/// `timing.json`: wall-clock figures, kept apart from the files that must repeat exactly.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TimingReport {
+    pub steps: u64,
+    /// Source + filter + metrics per step, seconds.
+    pub step_s_without_recording: f64,
+    /// The same plus the Rerun recording, seconds.
+    pub step_s_with_recording: f64,
+    pub recording_enabled: bool,
+    pub version: &'static str,
+}
+
+impl TimingReport {
+    fn new(t: &Timing, recording: bool) -> Self {
+        let n = t.steps.max(1) as f64;
+        Self {
+            steps: t.steps,
+            step_s_without_recording: t.compute.as_secs_f64() / n,
+            step_s_with_recording: (t.compute + t.recording).as_secs_f64() / n,
+            recording_enabled: recording,
+            version: VERSION,
+        }
+    }
+}
+
+/// What `ekfslam run` is asked to do.
+pub struct RunRequest {
+    pub scenario: PathBuf,
+    pub seed: Option<u64>,
+    pub steps: Option<u64>,
+    pub sets: Vec<Override>,
+    pub out: Option<PathBuf>,
+    /// `None`: the default, an `.rrd` file beside the outputs (or in the current folder without `--out`).
+    pub sink: Option<rec::Sink>,
+    /// Do not record at all (`--no-record`).
+    pub no_record: bool,
+}
+
+/// What `ekfslam run` produced.
+pub struct RunOutcome {
+    pub summary: Summary,
+    pub timing: TimingReport,
+    pub rrd: Option<PathBuf>,
+    pub files: Vec<PathBuf>,
+}
+
+/// Runs one scenario: validation first (nothing is written for a bad scenario), then the run, then the files.
+pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcome, AppError> {
+    let s = load_scenario(&req.scenario, req.seed, req.steps, &req.sets)?;
+    let mut source = make_source(&s, s.seed)?;
+    let sink = match (&req.sink, &req.out) {
+        _ if req.no_record => None,
+        (Some(sink), _) => Some(sink.clone()),
+        (None, Some(dir)) => Some(rec::Sink::Save(dir.join(format!("{}.rrd", s.name)))),
+        (None, None) => Some(rec::Sink::Save(PathBuf::from(format!("{}.rrd", s.name)))),
+    };
+    if let Some(dir) = &req.out {
+        output::create_dir(dir)?;
+    }
+    let mut recorder = match &sink {
+        Some(sink) => Some(rec::Recorder::open("ekfslam", &format!("{}-seed{}", s.name, s.seed), sink)?),
+        None => None,
+    };
+    let result = runner::run(
+        &s,
+        source.as_mut(),
+        RunOptions { max_steps: s.steps, recorder: recorder.as_mut(), progress },
+    )?;
+    let totals = result.metrics.totals().cloned().expect("the runner finishes its metrics");
+    let summary = Summary {
+        scenario: s.name.clone(),
+        seed: s.seed,
+        source: source_name(&s).to_string(),
+        totals,
+        version: VERSION,
+    };
+    let timing = TimingReport::new(&result.timing, recorder.is_some());
+    let mut files = Vec::new();
+    if let Some(dir) = &req.out {
+        let write = |name: &str, f: &dyn Fn(&Path) -> Result<(), OutputError>| -> Result<PathBuf, OutputError> {
+            let p = dir.join(name);
+            f(&p)?;
+            Ok(p)
+        };
+        files.push(write("scenario.toml", &|p| output::write_atomic(p, s.to_toml().as_bytes()))?);
+        files.push(write("steps.csv", &|p| output::write_csv(p, &result.metrics.rows))?);
+        files.push(write("summary.json", &|p| output::write_json(p, &summary))?);
+        files.push(write("timing.json", &|p| output::write_json(p, &timing))?);
+    }
+    let rrd = match recorder {
+        Some(r) => r.finish()?,
+        None => None,
+    };
+    Ok(RunOutcome { summary, timing, rrd, files })
+}
+
+fn source_name(s: &Scenario) -> &'static str {
+    match s.dataset.as_ref().map(|d| d.format) {
+        None => "simulator",
+        Some(scenario::DatasetFormat::Freiburg) => "freiburg",
+        Some(scenario::DatasetFormat::Utias) => "utias",
+    }
+}
+
+/// The human-readable summary table.
+pub fn format_summary(s: &Summary, t: &TimingReport) -> String {
+    let f = |v: Option<f64>, unit: &str| v.map_or("—".to_string(), |v| format!("{v:.4}{unit}"));
+    let t_ = &s.totals;
+    let mut out = String::new();
+    let mut line = |k: &str, v: String| out.push_str(&format!("  {k:<28} {v}\n"));
+    line("scenario", format!("{} (seed {}, {})", s.scenario, s.seed, s.source));
+    line("steps", t_.steps.to_string());
+    line("pose RMSE", f(t_.pose_rmse_m, " m"));
+    line("heading RMSE", f(t_.heading_rmse_rad, " rad"));
+    line(
+        "landmark MAE (x, y)",
+        t_.landmark_mae_m.map_or("—".into(), |[x, y]| format!("({x:.4}, {y:.4}) m")),
+    );
+    line("landmark RMSE", f(t_.landmark_rmse_m, " m"));
+    line("landmarks mapped", t_.landmarks_mapped.to_string());
+    line("final pose NEES (3 dof)", f(t_.final_pose_nees, ""));
+    line("mean pose NEES", f(t_.mean_pose_nees, ""));
+    line("mean NIS (2 dof)", f(t_.mean_nis, ""));
+    line("observations used", t_.observations_used.to_string());
+    line("observations rejected", t_.observations_rejected.to_string());
+    line("steps with a bump", t_.bumps.to_string());
+    line(
+        "time per step",
+        format!(
+            "{:.1} µs ({:.1} µs with recording)",
+            t.step_s_without_recording * 1e6,
+            t.step_s_with_recording * 1e6
+        ),
+    );
+    out
+}

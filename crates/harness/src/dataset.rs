@@ -1,0 +1,184 @@
+//! Recorded data sets as a [`Source`]: the Freiburg course format (odometry increments, range-bearing with ids, no
+//! trajectory truth) and the UTIAS MRCLAM format (velocity odometry, time-stamped measurements, optional truth).
+//! Readers' warnings (negative ranges, bearings beyond ±π, skipped measurements) are kept for the caller to print;
+//! values go to the filter as read, so the course-exact mode sees the raw data.
+
+use std::collections::BTreeMap;
+
+use ekfslam_datasets::{Warning, freiburg, utias};
+use ekfslam_ekf as ekf;
+
+use crate::scenario::{Dataset, DatasetFormat, Scenario};
+use crate::source::{Sighting, Source, SourceError, StepInput};
+
+/// Opens the data set a scenario names.
+pub fn open(s: &Scenario, d: &Dataset) -> Result<Box<dyn Source>, SourceError> {
+    match d.format {
+        DatasetFormat::Freiburg => Ok(Box::new(FreiburgSource::open(d)?)),
+        DatasetFormat::Utias => Ok(Box::new(UtiasSource::open(s, d)?)),
+    }
+}
+
+/// Replays a Freiburg `sensor_data.dat`, with `world.dat` as evaluation truth.
+pub struct FreiburgSource {
+    steps: std::vec::IntoIter<freiburg::Step>,
+    truth: BTreeMap<u64, [f64; 2]>,
+    warnings: Vec<Warning>,
+    k: u64,
+}
+
+impl FreiburgSource {
+    pub fn open(d: &Dataset) -> Result<Self, SourceError> {
+        let path = d.sensor_data.as_deref().ok_or_else(|| SourceError::Invalid("dataset.sensor_data is missing".into()))?;
+        let log = freiburg::read_sensor_data(path)?;
+        let truth = match &d.world {
+            Some(w) => freiburg::read_world(w)?.iter().map(|l| (u64::from(l.id), [l.x, l.y])).collect(),
+            None => BTreeMap::new(),
+        };
+        Ok(Self { steps: log.steps.into_iter(), truth, warnings: log.warnings, k: 0 })
+    }
+}
+
+impl Source for FreiburgSource {
+    fn initial_truth(&self) -> Option<[f64; 3]> {
+        None
+    }
+    fn true_landmarks(&self) -> &BTreeMap<u64, [f64; 2]> {
+        &self.truth
+    }
+    fn next_step(&mut self, _estimate: [f64; 3]) -> Option<StepInput> {
+        let step = self.steps.next()?;
+        self.k += 1;
+        let o = step.odometry;
+        Some(StepInput {
+            // The format has no time stamps: one step per odometry record.
+            time: self.k as f64,
+            control: ekf::Control::Odometry { rot1: o.rot1, trans: o.trans, rot2: o.rot2 },
+            sightings: step
+                .sightings
+                .iter()
+                .map(|s| Sighting {
+                    id: Some(u64::from(s.id)),
+                    z: ekf::Measurement::RangeBearing { range: s.range, bearing: s.bearing },
+                    truth: None,
+                })
+                .collect(),
+            scanned: true,
+            true_pose: None,
+            bumped: false,
+        })
+    }
+    fn world_view(&self) -> ekfslam_recorder::WorldView {
+        view_around(&self.truth)
+    }
+    fn warnings(&self) -> &[Warning] {
+        &self.warnings
+    }
+}
+
+/// Replays one robot of a UTIAS MRCLAM data set.
+pub struct UtiasSource {
+    steps: std::vec::IntoIter<utias::ReplayStep>,
+    groundtruth: Vec<utias::PoseRow>,
+    truth: BTreeMap<u64, [f64; 2]>,
+    warnings: Vec<Warning>,
+    initial: Option<[f64; 3]>,
+    start_from_truth: bool,
+}
+
+impl UtiasSource {
+    pub fn open(_s: &Scenario, d: &Dataset) -> Result<Self, SourceError> {
+        let dir = d.dir.as_deref().ok_or_else(|| SourceError::Invalid("dataset.dir is missing".into()))?;
+        let log = utias::read(dir, d.robot)?;
+        Self::from_log(log, d.initial_pose_from_groundtruth)
+    }
+
+    /// A source over an already-read log (also used by the export round-trip tests).
+    pub fn from_log(log: utias::Log, start_from_truth: bool) -> Result<Self, SourceError> {
+        let replay = utias::replay(&log)?;
+        let mut warnings = log.warnings.clone();
+        warnings.extend(replay.warnings.iter().cloned());
+        let groundtruth = log.groundtruth.clone().unwrap_or_default();
+        let truth = log.landmarks.iter().map(|l| (u64::from(l.subject), [l.x, l.y])).collect();
+        let t0 = replay.steps.first().map(|s| s.time - s.dt);
+        let initial = t0.and_then(|t| interpolate(&groundtruth, t));
+        if start_from_truth && initial.is_none() {
+            return Err(SourceError::Invalid(
+                "dataset.initial_pose_from_groundtruth is set, but the log has no ground truth at its start".into(),
+            ));
+        }
+        Ok(Self { steps: replay.steps.into_iter(), groundtruth, truth, warnings, initial, start_from_truth })
+    }
+}
+
+impl Source for UtiasSource {
+    fn initial_truth(&self) -> Option<[f64; 3]> {
+        self.initial
+    }
+    fn initial_pose(&self) -> Option<[f64; 3]> {
+        if self.start_from_truth { self.initial } else { None }
+    }
+    fn true_landmarks(&self) -> &BTreeMap<u64, [f64; 2]> {
+        &self.truth
+    }
+    fn next_step(&mut self, _estimate: [f64; 3]) -> Option<StepInput> {
+        let step = self.steps.next()?;
+        Some(StepInput {
+            time: step.time,
+            control: ekf::Control::Velocity { v: step.v, omega: step.omega, dt: step.dt },
+            sightings: step
+                .sightings
+                .iter()
+                .map(|s| Sighting {
+                    id: Some(u64::from(s.subject)),
+                    z: ekf::Measurement::RangeBearing { range: s.range, bearing: s.bearing },
+                    truth: Some(ekfslam_sim::DetectionSource::Landmark(s.subject)),
+                })
+                .collect(),
+            scanned: !step.sightings.is_empty(),
+            true_pose: interpolate(&self.groundtruth, step.time),
+            bumped: false,
+        })
+    }
+    fn world_view(&self) -> ekfslam_recorder::WorldView {
+        view_around(&self.truth)
+    }
+    fn warnings(&self) -> &[Warning] {
+        &self.warnings
+    }
+}
+
+/// The true pose at `t`, linearly interpolated (heading along the shorter arc); `None` outside the truth's span.
+fn interpolate(truth: &[utias::PoseRow], t: f64) -> Option<[f64; 3]> {
+    let i = truth.partition_point(|p| p.time < t);
+    let b = truth.get(i)?;
+    if b.time == t {
+        return Some([b.x, b.y, b.theta]);
+    }
+    let a = truth.get(i.checked_sub(1)?)?;
+    let w = (t - a.time) / (b.time - a.time);
+    let dth = ekf::wrap_angle(b.theta - a.theta);
+    Some([a.x + w * (b.x - a.x), a.y + w * (b.y - a.y), ekf::wrap_angle(a.theta + w * dth)])
+}
+
+/// A viewer frame around the landmarks (recorded data has no walls).
+fn view_around(truth: &BTreeMap<u64, [f64; 2]>) -> ekfslam_recorder::WorldView {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in truth.values() {
+        for i in 0..2 {
+            lo[i] = lo[i].min(p[i]);
+            hi[i] = hi[i].max(p[i]);
+        }
+    }
+    if truth.is_empty() {
+        (lo, hi) = ([-1.0; 2], [1.0; 2]);
+    }
+    let margin = 0.1 * (hi[0] - lo[0]).max(hi[1] - lo[1]).max(1.0);
+    ekfslam_recorder::WorldView {
+        arena_min: [lo[0] - margin, lo[1] - margin],
+        arena_max: [hi[0] + margin, hi[1] + margin],
+        obstacles: Vec::new(),
+        true_landmarks: truth.iter().map(|(id, p)| (*id, *p)).collect(),
+        robot_radius: 0.1,
+    }
+}

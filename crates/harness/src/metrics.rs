@@ -1,0 +1,228 @@
+//! Metrics of a run: per step (errors, NEES, NIS, counts) and at the end (RMSE, the course report's landmark mean
+//! absolute error per axis, final NEES, mean NIS). Everything here is a pure function of the run, so two runs with
+//! the same seed give identical numbers.
+
+use std::collections::BTreeMap;
+
+use ekfslam_ekf as ekf;
+use nalgebra::{Matrix2, Vector2, Vector3};
+use serde::Serialize;
+
+/// One row of `steps.csv`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct StepRow {
+    pub step: u64,
+    pub time: f64,
+    #[serde(skip)]
+    pub true_pose: Option<[f64; 3]>,
+    #[serde(skip)]
+    pub est_pose: [f64; 3],
+    pub true_x: Option<f64>,
+    pub true_y: Option<f64>,
+    pub true_theta: Option<f64>,
+    pub est_x: f64,
+    pub est_y: f64,
+    pub est_theta: f64,
+    pub sigma_x: f64,
+    pub sigma_y: f64,
+    pub sigma_theta: f64,
+    pub position_error: Option<f64>,
+    pub heading_error: Option<f64>,
+    /// Pose NEES (3 dof).
+    pub pose_nees: Option<f64>,
+    /// Position-only NEES (2 dof).
+    pub position_nees: Option<f64>,
+    /// Joint NEES of all mapped landmarks (2L dof, from the full map block: landmark errors are correlated).
+    pub map_nees: Option<f64>,
+    pub map_dof: usize,
+    /// Stacked NIS of this step's re-observations (2k dof).
+    pub nis: Option<f64>,
+    pub nis_dof: usize,
+    pub landmarks_mapped: usize,
+    pub updated: usize,
+    pub initialised: usize,
+    pub rejected: usize,
+    pub bumped: bool,
+}
+
+/// Final numbers of a run (`summary.json`, without the identification fields the caller adds).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Totals {
+    pub steps: u64,
+    pub pose_rmse_m: Option<f64>,
+    pub heading_rmse_rad: Option<f64>,
+    /// Mean absolute error per axis of the mapped landmarks against the truth (the course report's metric).
+    pub landmark_mae_m: Option<[f64; 2]>,
+    /// Root mean square Euclidean error of the mapped landmarks.
+    pub landmark_rmse_m: Option<f64>,
+    pub landmarks_mapped: usize,
+    pub final_pose: [f64; 3],
+    pub final_pose_nees: Option<f64>,
+    pub mean_pose_nees: Option<f64>,
+    /// Mean NIS of single re-observations (2 dof each; 2 expected when consistent).
+    pub mean_nis: Option<f64>,
+    pub observations_used: usize,
+    pub landmarks_initialised: usize,
+    pub observations_rejected: usize,
+    pub bumps: usize,
+    /// Final estimate of every mapped landmark: id, x, y, and its error when the truth is known.
+    pub landmarks: Vec<LandmarkResult>,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct LandmarkResult {
+    pub id: u64,
+    pub x: f64,
+    pub y: f64,
+    pub error_m: Option<f64>,
+}
+
+/// Accumulates a run's metrics.
+pub struct Metrics {
+    truth: BTreeMap<u64, [f64; 2]>,
+    pub rows: Vec<StepRow>,
+    nis_sum: f64,
+    nis_count: usize,
+    totals: Option<Totals>,
+}
+
+impl Metrics {
+    pub fn new(truth: BTreeMap<u64, [f64; 2]>) -> Self {
+        Self { truth, rows: Vec::new(), nis_sum: 0.0, nis_count: 0, totals: None }
+    }
+
+    /// Records the state after step `k` (k = 0: the prior) and returns its row.
+    pub fn record(
+        &mut self,
+        k: u64,
+        time: f64,
+        filter: &dyn ekf::SlamFilter,
+        true_pose: Option<[f64; 3]>,
+        report: Option<&ekf::UpdateReport>,
+        bumped: bool,
+    ) -> Result<StepRow, ekf::FilterError> {
+        let est = filter.pose();
+        let cov = filter.pose_cov();
+        let (mut pose_nees, mut position_nees, mut position_error, mut heading_error) = (None, None, None, None);
+        if let Some(t) = true_pose {
+            let tv = Vector3::from(t);
+            position_error = Some(((est[0] - t[0]).powi(2) + (est[1] - t[1]).powi(2)).sqrt());
+            heading_error = Some(ekf::wrap_angle(est[2] - t[2]));
+            // A covariance that is not positive definite (zero at the start, where the start defines the frame, or
+            // a heading known exactly) has no NEES: the value is left out, never made up.
+            pose_nees = ekf::nees::pose_nees(&est, &cov, &tv).ok();
+            let cov_xy: Matrix2<f64> = cov.fixed_view::<2, 2>(0, 0).into();
+            position_nees = ekf::nees::position_nees(&est.xy(), &cov_xy, &tv.xy()).ok();
+        }
+        let (map_nees, map_dof) = self.map_nees(filter);
+        let (mut nis, mut nis_dof, mut updated, mut initialised, mut rejected) = (None, 0, 0, 0, 0);
+        if let Some(r) = report {
+            nis = r.stacked_nis;
+            nis_dof = r.stacked_dof;
+            initialised = r.initialised;
+            rejected = r.rejected;
+            for o in &r.observations {
+                if o.outcome == ekf::Outcome::Updated {
+                    updated += 1;
+                    if let Some(v) = o.nis {
+                        self.nis_sum += v;
+                        self.nis_count += 1;
+                    }
+                }
+            }
+        }
+        let row = StepRow {
+            step: k,
+            time,
+            true_pose,
+            est_pose: [est[0], est[1], est[2]],
+            true_x: true_pose.map(|t| t[0]),
+            true_y: true_pose.map(|t| t[1]),
+            true_theta: true_pose.map(|t| t[2]),
+            est_x: est[0],
+            est_y: est[1],
+            est_theta: est[2],
+            sigma_x: cov[(0, 0)].max(0.0).sqrt(),
+            sigma_y: cov[(1, 1)].max(0.0).sqrt(),
+            sigma_theta: cov[(2, 2)].max(0.0).sqrt(),
+            position_error,
+            heading_error,
+            pose_nees,
+            position_nees,
+            map_nees,
+            map_dof,
+            nis,
+            nis_dof,
+            landmarks_mapped: filter.landmark_ids().len(),
+            updated,
+            initialised,
+            rejected,
+            bumped,
+        };
+        self.rows.push(row.clone());
+        Ok(row)
+    }
+
+    /// Joint map NEES over the mapped landmarks (2L dof), when the truth of every one is known.
+    fn map_nees(&self, filter: &dyn ekf::SlamFilter) -> (Option<f64>, usize) {
+        let ids = filter.landmark_ids();
+        let truth: Option<Vec<Vector2<f64>>> =
+            ids.iter().map(|id| self.truth.get(id).map(|p| Vector2::new(p[0], p[1]))).collect();
+        match truth {
+            Some(truth) if !truth.is_empty() => {
+                (ekf::nees::map_nees(filter.mean(), filter.cov(), &truth).ok(), 2 * ids.len())
+            }
+            _ => (None, 0),
+        }
+    }
+
+    /// Computes the end-of-run numbers from the final state.
+    pub fn finish(&mut self, filter: &dyn ekf::SlamFilter) {
+        let rows = &self.rows[1.min(self.rows.len())..];
+        let rms = |v: Vec<f64>| (!v.is_empty()).then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt());
+        let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+        let mut landmarks = Vec::new();
+        let (mut abs, mut sq) = ([Vec::new(), Vec::new()], Vec::new());
+        for &id in filter.landmark_ids() {
+            let Some((m, _)) = filter.landmark(id) else { continue };
+            let truth = self.truth.get(&id);
+            let error_m = truth.map(|t| {
+                abs[0].push((m[0] - t[0]).abs());
+                abs[1].push((m[1] - t[1]).abs());
+                let e2 = (m[0] - t[0]).powi(2) + (m[1] - t[1]).powi(2);
+                sq.push(e2.sqrt());
+                e2.sqrt()
+            });
+            landmarks.push(LandmarkResult { id, x: m[0], y: m[1], error_m });
+        }
+        let pose = filter.pose();
+        let [ax, ay] = abs;
+        self.totals = Some(Totals {
+            steps: rows.last().map_or(0, |r| r.step),
+            pose_rmse_m: rms(rows.iter().filter_map(|r| r.position_error).collect()),
+            heading_rmse_rad: rms(rows.iter().filter_map(|r| r.heading_error).collect()),
+            landmark_mae_m: mean(ax).zip(mean(ay)).map(|(x, y)| [x, y]),
+            landmark_rmse_m: rms(sq),
+            landmarks_mapped: filter.landmark_ids().len(),
+            final_pose: [pose[0], pose[1], pose[2]],
+            final_pose_nees: self.rows.last().and_then(|r| r.pose_nees),
+            mean_pose_nees: mean(rows.iter().filter_map(|r| r.pose_nees).collect()),
+            mean_nis: (self.nis_count > 0).then(|| self.nis_sum / self.nis_count as f64),
+            observations_used: rows.iter().map(|r| r.updated).sum(),
+            landmarks_initialised: rows.iter().map(|r| r.initialised).sum(),
+            observations_rejected: rows.iter().map(|r| r.rejected).sum(),
+            bumps: rows.iter().filter(|r| r.bumped).count(),
+            landmarks,
+        });
+    }
+
+    /// The end-of-run numbers (after [`Metrics::finish`]).
+    pub fn totals(&self) -> Option<&Totals> {
+        self.totals.as_ref()
+    }
+
+    /// The truth the metrics are computed against.
+    pub fn truth(&self) -> &BTreeMap<u64, [f64; 2]> {
+        &self.truth
+    }
+}

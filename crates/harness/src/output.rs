@@ -1,0 +1,52 @@
+//! Result files. Each file is written whole or not at all: to a temporary name in the same folder, then renamed.
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use serde::Serialize;
+
+/// An output file could not be written.
+#[derive(Debug, thiserror::Error)]
+#[error("cannot write {path}: {message}")]
+pub struct OutputError {
+    pub path: PathBuf,
+    pub message: String,
+}
+
+impl OutputError {
+    fn new(path: &Path, e: impl std::fmt::Display) -> Self {
+        Self { path: path.to_path_buf(), message: e.to_string() }
+    }
+}
+
+/// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename).
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| OutputError::new(path, e))?;
+    tmp.write_all(bytes).map_err(|e| OutputError::new(path, e))?;
+    tmp.as_file().sync_all().map_err(|e| OutputError::new(path, e))?;
+    tmp.persist(path).map_err(|e| OutputError::new(path, e.error))?;
+    Ok(())
+}
+
+/// Pretty JSON with a final newline.
+pub fn write_json(path: &Path, value: &impl Serialize) -> Result<(), OutputError> {
+    let mut text = serde_json::to_string_pretty(value).map_err(|e| OutputError::new(path, e))?;
+    text.push('\n');
+    write_atomic(path, text.as_bytes())
+}
+
+/// CSV with a header row from the serde field names; `None` becomes an empty cell.
+pub fn write_csv<T: Serialize>(path: &Path, rows: &[T]) -> Result<(), OutputError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    for r in rows {
+        w.serialize(r).map_err(|e| OutputError::new(path, e))?;
+    }
+    let bytes = w.into_inner().map_err(|e| OutputError::new(path, e))?;
+    write_atomic(path, &bytes)
+}
+
+/// Creates the output folder (and its parents).
+pub fn create_dir(dir: &Path) -> Result<(), OutputError> {
+    std::fs::create_dir_all(dir).map_err(|e| OutputError::new(dir, e))
+}

@@ -1,0 +1,293 @@
+//! The runner: one step is source (controller → simulator → sensor, or the next logged record) → filter predict and
+//! update → metrics → recorder. The same runner serves `ekfslam run`, the Monte-Carlo driver and data-set replay.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use ekfslam_ekf as ekf;
+use nalgebra::{Matrix2, Matrix3, Vector3};
+use ekfslam_recorder as rec;
+
+use crate::metrics::{Metrics, StepRow};
+use crate::scenario::{self, Scenario};
+use crate::source::{Sighting, Source, StepInput, diag_cov, pose_rad};
+
+/// Errors of a run.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error(transparent)]
+    Source(#[from] crate::source::SourceError),
+    #[error("filter failed: {0}")]
+    Filter(#[from] ekf::FilterError),
+    #[error("recording failed: {0}")]
+    Recorder(#[from] rec::RecorderError),
+}
+
+/// What the filter assumes about the sensor, to give each observation its covariance Q.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AssumedSensorNoise {
+    pub sigma_range: f64,
+    pub sigma_range_per_m: f64,
+    pub sigma_bearing: f64,
+    pub sigma_xy: f64,
+}
+
+impl AssumedSensorNoise {
+    /// The filter's assumed noise: `[filter]` values where given, else the simulator's true ones.
+    pub fn from_scenario(s: &Scenario) -> Self {
+        let f = &s.filter;
+        Self {
+            sigma_range: f.sigma_range.unwrap_or(s.sensor.sigma_range),
+            sigma_range_per_m: f.sigma_range_per_m.unwrap_or(s.sensor.sigma_range_per_m),
+            sigma_bearing: f.sigma_bearing_deg.unwrap_or(s.sensor.sigma_bearing_deg).to_radians(),
+            sigma_xy: f.sigma_xy.unwrap_or(s.sensor.sigma_xy),
+        }
+    }
+
+    /// Q for one measurement; the range-dependent σ is evaluated at the measured range.
+    pub fn cov(&self, z: &ekf::Measurement) -> Matrix2<f64> {
+        match *z {
+            ekf::Measurement::RangeBearing { range, .. } => {
+                let sr = self.sigma_range + self.sigma_range_per_m * range.abs();
+                Matrix2::new(sr * sr, 0.0, 0.0, self.sigma_bearing * self.sigma_bearing)
+            }
+            ekf::Measurement::Cartesian { .. } => Matrix2::identity() * (self.sigma_xy * self.sigma_xy),
+        }
+    }
+}
+
+/// The filter configuration a scenario asks for.
+pub fn filter_config(s: &Scenario) -> ekf::FilterConfig {
+    let f = &s.filter;
+    ekf::FilterConfig {
+        motion_noise: match f.motion_noise {
+            scenario::MotionNoiseKind::Alphas => ekf::MotionNoise::VelocityAlpha(f.alphas.unwrap_or(s.robot.alphas)),
+            scenario::MotionNoiseKind::Additive => {
+                ekf::MotionNoise::Additive(Matrix3::from_diagonal(&Vector3::from(f.additive_r)))
+            }
+        },
+        update_mode: match f.update {
+            scenario::UpdateMode::Sequential => ekf::UpdateMode::Sequential,
+            scenario::UpdateMode::Batch => ekf::UpdateMode::Batch,
+        },
+        covariance_update: match f.covariance {
+            scenario::CovarianceForm::Standard => ekf::CovarianceUpdate::Standard,
+            scenario::CovarianceForm::Joseph => ekf::CovarianceUpdate::Joseph,
+        },
+        landmark_init: match f.landmark_init {
+            scenario::LandmarkInit::CrossCovariance => ekf::LandmarkInit::CrossCovariance,
+            scenario::LandmarkInit::Prior => ekf::LandmarkInit::Prior { variance: f.prior_variance },
+        },
+        association: match f.association {
+            scenario::Association::KnownIds => ekf::Association::KnownIds,
+        },
+    }
+}
+
+/// Builds the filter the scenario names, starting from the nominal μ0 (or `start`, radians) with the filter's prior.
+pub fn build_filter(s: &Scenario, start: Option<[f64; 3]>) -> Result<Box<dyn ekf::SlamFilter>, ekf::FilterError> {
+    let kind = match s.filter.variant {
+        scenario::Variant::Standard => ekf::FilterKind::Standard,
+    };
+    let mu0 = Vector3::from(start.unwrap_or_else(|| pose_rad(s.robot.initial_pose)));
+    let sigma0 = diag_cov(s.filter.initial_sigma.unwrap_or(s.robot.initial_sigma));
+    let cov0 = Matrix3::from_fn(|i, j| sigma0[i][j]);
+    ekf::build_filter(kind, mu0, cov0, filter_config(s))
+}
+
+/// Options of one run.
+pub struct RunOptions<'a> {
+    /// Stop after this many steps (the scenario's `steps` otherwise).
+    pub max_steps: u64,
+    /// Stream the run to Rerun.
+    pub recorder: Option<&'a mut rec::Recorder>,
+    /// Called after each step with the number of steps done (progress display).
+    pub progress: Option<&'a dyn Fn(u64)>,
+}
+
+/// Wall-clock cost of a run, kept out of the files that must be identical across runs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Timing {
+    pub steps: u64,
+    /// Source, filter and metrics.
+    pub compute: Duration,
+    /// Building and sending the Rerun data.
+    pub recording: Duration,
+}
+
+/// Everything a run produced.
+pub struct RunResult {
+    pub metrics: Metrics,
+    pub timing: Timing,
+    /// The filter in its final state.
+    pub filter: Box<dyn ekf::SlamFilter>,
+}
+
+/// Runs one scenario from a source to the end of the source or `max_steps`.
+pub fn run(
+    scenario: &Scenario,
+    source: &mut dyn Source,
+    options: RunOptions<'_>,
+) -> Result<RunResult, RunError> {
+    let noise = AssumedSensorNoise::from_scenario(scenario);
+    let mut filter = build_filter(scenario, source.initial_pose())?;
+    let mut metrics = Metrics::new(source.true_landmarks().clone());
+    let mut timing = Timing::default();
+    let mut recorder = options.recorder;
+    let mut events = EventLog::new(scenario.output.loop_closure_gap);
+    let corr_every = scenario.output.correlation_every;
+
+    let initial = metrics.record(0, 0.0, &*filter, source.initial_truth(), None, false)?;
+    if let Some(r) = recorder.as_deref_mut() {
+        let t = Instant::now();
+        r.log_world(&source.world_view())?;
+        log_frame(r, &initial, &*filter, &[], &[], corr_every > 0)?;
+        timing.recording += t.elapsed();
+    }
+
+    for k in 1..=options.max_steps {
+        let t = Instant::now();
+        let pose = filter.pose();
+        let Some(input) = source.next_step([pose[0], pose[1], pose[2]]) else { break };
+        filter.predict(&input.control)?;
+        let observations: Vec<ekf::Observation> =
+            input.sightings.iter().map(|s| observation(s, &noise)).collect();
+        let report = filter.update(&observations)?;
+        let row = metrics.record(k, input.time, &*filter, input.true_pose, Some(&report), input.bumped)?;
+        timing.compute += t.elapsed();
+        timing.steps = k;
+
+        if let Some(r) = recorder.as_deref_mut() {
+            let t = Instant::now();
+            let rays = rays(&input, &report, &row);
+            let ev = events.step(k, &input, &report);
+            log_frame(r, &row, &*filter, &rays, &ev, corr_every > 0 && k % corr_every == 0)?;
+            timing.recording += t.elapsed();
+        }
+        if let Some(p) = options.progress {
+            p(k);
+        }
+    }
+    metrics.finish(&*filter);
+    Ok(RunResult { metrics, timing, filter })
+}
+
+fn log_frame(
+    r: &mut rec::Recorder,
+    row: &StepRow,
+    filter: &dyn ekf::SlamFilter,
+    rays: &[rec::Ray],
+    events: &[rec::Event],
+    with_correlation: bool,
+) -> Result<(), rec::RecorderError> {
+    let landmarks: Vec<rec::LandmarkEstimate> = filter
+        .landmark_ids()
+        .iter()
+        .filter_map(|&id| {
+            let (m, c) = filter.landmark(id)?;
+            Some(rec::LandmarkEstimate { id, mean: [m[0], m[1]], cov: [[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]] })
+        })
+        .collect();
+    let pc = filter.pose_cov();
+    let frame = rec::StepFrame {
+        step: row.step,
+        time: row.time,
+        true_pose: row.true_pose,
+        est_pose: row.est_pose,
+        est_pose_cov: [
+            [pc[(0, 0)], pc[(0, 1)], pc[(0, 2)]],
+            [pc[(1, 0)], pc[(1, 1)], pc[(1, 2)]],
+            [pc[(2, 0)], pc[(2, 1)], pc[(2, 2)]],
+        ],
+        landmarks: &landmarks,
+        rays,
+        position_error: row.position_error,
+        heading_error: row.heading_error,
+        pose_nees: row.pose_nees,
+        pose_nees_bounds: row.pose_nees.map(|_| ekf::nees::average_bounds(3.0, 1, 0.95)),
+        nis: row.nis,
+        nis_bounds: row.nis.map(|_| ekf::nees::average_bounds(row.nis_dof as f64, 1, 0.95)),
+        covariance: if with_correlation { Some(filter.cov()) } else { None },
+        events,
+    };
+    r.log_step(&frame)
+}
+
+/// This step's sensor rays, from the estimated pose to where each measurement puts its landmark.
+fn rays(input: &StepInput, report: &ekf::UpdateReport, row: &StepRow) -> Vec<rec::Ray> {
+    let [x, y, th] = row.est_pose;
+    input
+        .sightings
+        .iter()
+        .zip(&report.observations)
+        .map(|(s, r)| {
+            let (dx, dy) = match s.z {
+                ekf::Measurement::RangeBearing { range, bearing } => {
+                    (range * (th + bearing).cos(), range * (th + bearing).sin())
+                }
+                ekf::Measurement::Cartesian { x: zx, y: zy } => {
+                    (th.cos() * zx - th.sin() * zy, th.sin() * zx + th.cos() * zy)
+                }
+            };
+            let kind = match (s.truth, r.outcome) {
+                (Some(ekfslam_sim::DetectionSource::Clutter), _) => rec::RayKind::Clutter,
+                (_, ekf::Outcome::Updated) => rec::RayKind::Updated,
+                (_, ekf::Outcome::Initialised) => rec::RayKind::Initialised,
+                (_, ekf::Outcome::Rejected(_)) => rec::RayKind::Rejected,
+            };
+            rec::Ray { from: [x, y], to: [x + dx, y + dy], kind }
+        })
+        .collect()
+}
+
+/// Turns step outcomes into the viewer's event log: new landmarks, loop closures, rejections, bumps.
+struct EventLog {
+    last_seen: BTreeMap<u64, u64>,
+    loop_gap: u64,
+}
+
+impl EventLog {
+    fn new(loop_gap: u64) -> Self {
+        Self { last_seen: BTreeMap::new(), loop_gap }
+    }
+
+    fn step(&mut self, k: u64, input: &StepInput, report: &ekf::UpdateReport) -> Vec<rec::Event> {
+        let info = |text: String| rec::Event { level: rec::EventLevel::Info, text };
+        let warn = |text: String| rec::Event { level: rec::EventLevel::Warning, text };
+        let mut out = Vec::new();
+        if input.bumped {
+            out.push(warn(format!("step {k}: bump — the robot hit a wall or an obstacle")));
+        }
+        let mut closed = Vec::new();
+        for (s, r) in input.sightings.iter().zip(&report.observations) {
+            match (r.outcome, s.id) {
+                (ekf::Outcome::Initialised, Some(id)) => out.push(info(format!("step {k}: landmark {id} initialised"))),
+                (ekf::Outcome::Updated, Some(id)) => {
+                    if let Some(&last) = self.last_seen.get(&id) {
+                        if k - last > self.loop_gap {
+                            closed.push((id, k - last));
+                        }
+                    }
+                }
+                (ekf::Outcome::Rejected(why), id) => {
+                    let what = id.map_or("an anonymous observation".to_string(), |id| format!("landmark {id}"));
+                    out.push(warn(format!("step {k}: rejected {what}: {why:?}")));
+                }
+                _ => {}
+            }
+            if let Some(id) = s.id {
+                self.last_seen.insert(id, k);
+            }
+        }
+        if !closed.is_empty() {
+            let list: Vec<String> = closed.iter().map(|(id, gap)| format!("{id} (unseen {gap} steps)")).collect();
+            out.push(info(format!("step {k}: loop closure — re-observed landmark {}", list.join(", "))));
+        }
+        out
+    }
+}
+
+/// The observation a sighting becomes: what the filter is given, never the truth label.
+pub fn observation(s: &Sighting, noise: &AssumedSensorNoise) -> ekf::Observation {
+    ekf::Observation { id: s.id, z: s.z, cov: noise.cov(&s.z) }
+}

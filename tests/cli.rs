@@ -1,0 +1,166 @@
+//! `ekfslam validate`, `list` and `run` end to end.
+
+use crate::util::*;
+
+#[test]
+fn builtin_scenarios_validate() {
+    let dir = tmp();
+    let args: Vec<String> = ["validate", "square", "octagon", "loop_closure"]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(["square", "octagon", "loop_closure"].iter().map(|n| scenario(n).display().to_string()))
+        .collect();
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = ok(&ekfslam(dir.path(), &args));
+    assert_eq!(out.matches("ok: ").count(), 6, "{out}");
+}
+
+#[test]
+fn list_shows_every_builtin_with_a_description() {
+    let out = ok(&ekfslam(&root(), &["list"]));
+    for name in ["square", "octagon", "loop_closure"] {
+        let line = out.lines().find(|l| l.starts_with(name)).unwrap_or_else(|| panic!("{name} missing:\n{out}"));
+        assert!(line.len() > name.len() + 10, "no description for {name}: {line}");
+    }
+}
+
+/// Each invalid case: (what is wrong, file text, a fragment the message must contain).
+fn invalid_cases() -> Vec<(&'static str, String, &'static str)> {
+    let base = std::fs::read_to_string(scenario("square")).expect("square.toml");
+    vec![
+        ("unknown key", base.replace("fov_deg = 70.0", "fov_deg = 70.0\nfov_degs = 3"), "unknown field `fov_degs`"),
+        ("wrong type", base.replace("steps = 1000", "steps = \"many\""), "bad.toml:6:"),
+        ("out of range", base.replace("fov_deg = 70.0", "fov_deg = 400.0"), "sensor.fov_deg = 400.0 at bad.toml:42:11: must be in (0, 360]"),
+        ("negative probability", base.replace("p_detect = 0.95", "p_detect = -0.5"), "sensor.p_detect = -0.5 at bad.toml:"),
+        (
+            "empty landmark set",
+            base.replace("layout = \"boundary\"\ncount = 8\ninset = 0.0", "layout = \"list\"\npoints = []"),
+            "world.landmarks.points at bad.toml:",
+        ),
+        (
+            "robot inside an obstacle",
+            base.replace(
+                "obstacles = []",
+                "obstacles = [{ kind = \"circle\", center = [0.05, 0.0], radius = 0.2 }]",
+            ),
+            "obstacle",
+        ),
+        ("missing plan", base.replace("[plan]\nkind = \"square\"\nside = 0.5\nlaps = 3\ncorners = \"rotate\"\ncounter_clockwise = true\n", ""), "plan"),
+    ]
+}
+
+#[test]
+fn invalid_scenarios_fail_validation_with_a_precise_message() {
+    let dir = tmp();
+    for (what, text, expected) in invalid_cases() {
+        let p = write(dir.path(), "bad.toml", &text);
+        let o = ekfslam(dir.path(), &["validate", p.to_str().unwrap()]);
+        assert!(!o.status.success(), "{what}: validate accepted it");
+        let err = stderr(&o);
+        assert!(err.contains(expected), "{what}: expected `{expected}` in:\n{err}");
+        assert!(!err.contains("panicked"), "{what}: panicked:\n{err}");
+    }
+}
+
+#[test]
+fn bad_scenario_or_bad_set_exits_nonzero_and_writes_nothing() {
+    let dir = tmp();
+    let out = dir.path().join("out");
+    let o = ekfslam(dir.path(), &["run", "square", "--steps", "5", "--set", "sensor.fov_deg=400", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("sensor.fov_deg = 400 at --set sensor.fov_deg=400: must be in (0, 360]"), "{}", stderr(&o));
+    let o = ekfslam(dir.path(), &["run", "square", "--set", "sensor.nope=1", "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("unknown field `nope`"), "{}", stderr(&o));
+    let bad = write(dir.path(), "bad.toml", "name = \"x\"\nsteps = 0\n");
+    let o = ekfslam(dir.path(), &["run", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(!out.exists(), "an output folder was created for a bad run");
+    assert_eq!(files_in(dir.path()), vec!["bad.toml".to_string()], "files were written");
+}
+
+fn assert_finite(v: &serde_json::Value, key: &str) {
+    let x = v[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number: {}", v[key]));
+    assert!(x.is_finite(), "{key} = {x}");
+}
+
+#[test]
+fn every_builtin_runs_and_writes_a_complete_summary() {
+    let dir = tmp();
+    for name in ["square", "octagon", "loop_closure"] {
+        let out = dir.path().join(name);
+        let stdout = ok(&ekfslam(dir.path(), &["run", name, "--steps", "60", "--out", out.to_str().unwrap()]));
+        assert!(stdout.contains("landmark MAE"), "{stdout}");
+        let s = json(&out.join("summary.json"));
+        assert_eq!(s["scenario"], name);
+        assert_eq!(s["steps"], 60);
+        for key in ["pose_rmse_m", "heading_rmse_rad", "landmark_rmse_m", "final_pose_nees", "mean_nis"] {
+            assert_finite(&s, key);
+        }
+        let mae = s["landmark_mae_m"].as_array().expect("landmark_mae_m is [x, y]");
+        assert_eq!(mae.len(), 2);
+        assert!(s["landmarks_mapped"].as_u64().unwrap() > 0, "{name}: nothing mapped in 60 steps");
+        assert!(s["version"].is_string() && s["bumps"].is_u64() && s["seed"].is_u64());
+        let csv = std::fs::read_to_string(out.join("steps.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 1 + 61, "header + steps 0..=60");
+        assert!(out.join(format!("{name}.rrd")).exists());
+        assert!(json(&out.join("timing.json"))["step_s_without_recording"].as_f64().unwrap() > 0.0);
+    }
+}
+
+#[test]
+fn noise_free_runs_recover_the_truth() {
+    let dir = tmp();
+    for name in ["square", "loop_closure"] {
+        let out = dir.path().join(name);
+        ok(&ekfslam(
+            dir.path(),
+            &["run", name, "--steps", "300", "--set", "noise_free=true", "--no-record", "--out", out.to_str().unwrap()],
+        ));
+        let s = json(&out.join("summary.json"));
+        assert!(s["landmarks_mapped"].as_u64().unwrap() >= 3, "{name}: {s}");
+        for key in ["pose_rmse_m", "heading_rmse_rad", "landmark_rmse_m"] {
+            let v = s[key].as_f64().unwrap();
+            assert!(v < 1e-6, "{name}: {key} = {v} in a noise-free run");
+        }
+    }
+}
+
+#[test]
+fn same_seed_gives_identical_files_and_the_resolved_scenario_repeats_the_run() {
+    let dir = tmp();
+    let run = |out: &str, scenario: &str, extra: &[&str]| {
+        let mut args = vec!["run", scenario, "--steps", "120", "--no-record", "--set", "sensor.clutter_rate=0.5", "--out", out];
+        args.extend_from_slice(extra);
+        ok(&ekfslam(dir.path(), &args));
+    };
+    run("a", "square", &[]);
+    run("b", "square", &[]);
+    let a = dir.path().join("a");
+    let b = dir.path().join("b");
+    for f in ["summary.json", "steps.csv", "scenario.toml"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} differs");
+    }
+    // `ekfslam run DIR/scenario.toml` repeats the run exactly.
+    run("c", a.join("scenario.toml").to_str().unwrap(), &[]);
+    let c = dir.path().join("c");
+    for f in ["summary.json", "steps.csv"] {
+        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(c.join(f)).unwrap(), "{f} differs on re-run");
+    }
+    // A different seed gives a different run.
+    run("d", "square", &["--seed", "8"]);
+    assert_ne!(std::fs::read(a.join("steps.csv")).unwrap(), std::fs::read(dir.path().join("d/steps.csv")).unwrap());
+}
+
+#[test]
+fn spawn_without_a_viewer_says_how_to_install_one() {
+    let dir = tmp();
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_ekfslam"))
+        .args(["run", "square", "--steps", "3", "--spawn"])
+        .current_dir(dir.path())
+        .env("PATH", dir.path())
+        .output()
+        .expect("runs");
+    assert!(!o.status.success());
+    assert!(stderr(&o).contains("pip install rerun-sdk"), "{}", stderr(&o));
+}

@@ -1,0 +1,122 @@
+//! Helpers shared by the end-to-end tests.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// The repository root (where `scenarios/` lives).
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A built-in scenario file.
+pub fn scenario(name: &str) -> PathBuf {
+    root().join("scenarios").join(format!("{name}.toml"))
+}
+
+/// Runs the binary with `args` in `cwd` (never opens a viewer: tests always pass --save, --out or --no-record).
+pub fn ekfslam(cwd: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ekfslam"))
+        .args(args)
+        .current_dir(cwd)
+        .env_remove("RERUN")
+        .output()
+        .expect("the ekfslam binary runs")
+}
+
+pub fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+pub fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Asserts success and returns stdout.
+pub fn ok(o: &Output) -> String {
+    assert!(o.status.success(), "ekfslam failed ({}):\nstdout:\n{}\nstderr:\n{}", o.status, stdout(o), stderr(o));
+    stdout(o)
+}
+
+/// A fresh temporary folder.
+pub fn tmp() -> tempfile::TempDir {
+    tempfile::tempdir().expect("a temporary folder")
+}
+
+/// Writes a scenario text to `dir/name` and returns its path.
+pub fn write(dir: &Path, name: &str, text: &str) -> PathBuf {
+    let p = dir.join(name);
+    std::fs::write(&p, text).expect("write the scenario");
+    p
+}
+
+/// Parses a JSON file.
+pub fn json(path: &Path) -> serde_json::Value {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("read {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("parse {}: {e}", path.display()))
+}
+
+/// The files in a folder, sorted (to check that nothing was written).
+pub fn files_in(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .map(|rd| rd.filter_map(|e| e.ok()).map(|e| e.file_name().to_string_lossy().into_owned()).collect())
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Whether the heavier statistical suites should run (set `EKFSLAM_FULL_TESTS=1`).
+pub fn full() -> bool {
+    std::env::var("EKFSLAM_FULL_TESTS").is_ok_and(|v| v != "0" && !v.is_empty())
+}
+
+/// The linear-Gaussian SLAM case where the EKF is exact: heading known and fixed (zero prior, no angular noise,
+/// straight motion), Cartesian relative-position sensor, only speed noise. `extra` is appended to `[filter]`.
+pub fn linear_gaussian(steps: u64, extra_filter: &str) -> String {
+    format!(
+        r#"
+name = "linear_gaussian"
+description = "heading known and fixed, Cartesian sensor: the EKF is exact"
+seed = 3
+dt = 0.1
+steps = {steps}
+
+[world]
+arena_min = [-12.0, -6.0]
+arena_max = [12.0, 6.0]
+
+[world.landmarks]
+layout = "grid"
+min = [-10.0, -4.0]
+max = [10.0, 4.0]
+nx = 6
+ny = 3
+
+[robot]
+radius = 0.2
+initial_pose = [-9.0, 0.0, 0.0]
+initial_sigma = [0.0, 0.0, 0.0]
+alphas = [0.04, 0.0, 0.0, 0.0, 0.0, 0.0]
+
+[sensor]
+kind = "cartesian"
+min_range = 0.0
+max_range = 6.0
+fov_deg = 360.0
+sigma_xy = 0.1
+p_detect = 1.0
+clutter_rate = 0.0
+
+[plan]
+kind = "schedule"
+segments = [{{ v = 0.8, omega_deg = 0.0, duration = 1000.0 }}]
+
+[controller]
+follow = "truth"
+v_max = 1.0
+
+[filter]
+covariance = "joseph"
+{extra_filter}
+"#
+    )
+}

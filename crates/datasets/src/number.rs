@@ -50,6 +50,11 @@ pub(crate) fn natural(
 /// numbers. That is how the shipped Freiburg files were written, so reading and rewriting them gives
 /// the same bytes; and values far from 1 stay short (`1e-300`, not 300 zeros).
 pub(crate) fn push_real(out: &mut String, value: f64) {
+    // Fast path: well inside the positional range whatever the shortest digits' exponent is.
+    if (1e-3..1e15).contains(&value.abs()) {
+        let _ = write!(out, "{value}");
+        return;
+    }
     let scientific = format!("{value:e}");
     let (mantissa, exponent) = match scientific
         .split_once('e')

@@ -1,1 +1,136 @@
-//! Rerun recorder.
+//! Rerun recorder for ekfslam.
+//!
+//! Turns plain data — a world description, one [`StepFrame`] per time step, Monte-Carlo series — into a Rerun
+//! recording with a fixed entity layout ([`paths`]) and a blueprint (a 2D world view beside the consistency plots).
+//! It knows nothing of the simulator or the filter: the harness fills the structs.
+//!
+//! World coordinates are metres with +y up; the recorder flips the 2D view (which is y-down) once, on `world`.
+
+mod blueprint;
+mod error;
+pub mod geometry;
+pub mod paths;
+mod recorder;
+mod sink;
+pub mod style;
+mod trajectory;
+
+pub use error::RecorderError;
+pub use geometry::ELLIPSE_SCALE_95;
+pub use recorder::Recorder;
+pub use sink::{Sink, find_viewer};
+pub use style::correlation_image;
+
+/// The scalar type of all plain data handed to the recorder.
+pub type Real = f64;
+
+/// An obstacle outline in world coordinates.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Shape {
+    /// A rectangle rotated by `angle` (radians, counter-clockwise) about its centre.
+    Box {
+        center: [Real; 2],
+        half_extents: [Real; 2],
+        angle: Real,
+    },
+    /// A disc.
+    Circle { center: [Real; 2], radius: Real },
+}
+
+/// What never changes during a run: logged once, as static data.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorldView {
+    /// Lower-left corner of the walled arena.
+    pub arena_min: [Real; 2],
+    /// Upper-right corner of the walled arena.
+    pub arena_max: [Real; 2],
+    pub obstacles: Vec<Shape>,
+    /// True landmark positions with their ids (the ids become labels).
+    pub true_landmarks: Vec<(u64, [Real; 2])>,
+    /// Drawn as the robot's outline; also sets the heading arrow's length.
+    pub robot_radius: Real,
+}
+
+/// What became of one sensor ray in the filter; decides its colour.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RayKind {
+    /// Associated with a mapped landmark and used as a correction.
+    Updated,
+    /// Started a new landmark.
+    Initialised,
+    /// Rejected by a gate.
+    Rejected,
+    /// A clutter detection (known to be spurious from the truth).
+    Clutter,
+}
+
+/// One sensor ray, from the sensor to the detected point, in world coordinates.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Ray {
+    pub from: [Real; 2],
+    pub to: [Real; 2],
+    pub kind: RayKind,
+}
+
+/// The current estimate of one mapped landmark.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LandmarkEstimate {
+    pub id: u64,
+    pub mean: [Real; 2],
+    pub cov: [[Real; 2]; 2],
+}
+
+/// Severity of an [`Event`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EventLevel {
+    Info,
+    Warning,
+}
+
+/// A line for the event log (new landmark, loop closure, rejected outliers, …).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Event {
+    pub level: EventLevel,
+    pub text: String,
+}
+
+/// Everything logged for one time step. Optional parts are skipped when `None`; non-finite scalars are not plotted.
+#[derive(Clone, Copy, Debug)]
+pub struct StepFrame<'a> {
+    /// Value on the `step` (sequence) timeline.
+    pub step: u64,
+    /// Value on the `sim_time` (duration, seconds) timeline; must be finite.
+    pub time: Real,
+    /// True pose `[x, y, θ]`; `None` for recorded data without trajectory truth.
+    pub true_pose: Option<[Real; 3]>,
+    /// Estimated pose `[x, y, θ]` and its covariance (only the x-y block is drawn).
+    pub est_pose: [Real; 3],
+    pub est_pose_cov: [[Real; 3]; 3],
+    /// All mapped landmarks with their current estimate; landmarks missing from a later frame are cleared.
+    pub landmarks: &'a [LandmarkEstimate],
+    /// This step's sensor rays (empty when there was no scan).
+    pub rays: &'a [Ray],
+    pub position_error: Option<Real>,
+    pub heading_error: Option<Real>,
+    /// Pose NEES (3 dof) and its single-run χ²₃ bounds.
+    pub pose_nees: Option<Real>,
+    pub pose_nees_bounds: Option<(Real, Real)>,
+    /// Stacked NIS of the step's corrections and its χ² bounds.
+    pub nis: Option<Real>,
+    pub nis_bounds: Option<(Real, Real)>,
+    /// Full state covariance; when `Some`, its correlation matrix is logged as an image. An n×n image per step
+    /// is large (n = 203 for 100 landmarks: 124 kB), so pass it every few steps on long runs.
+    pub covariance: Option<&'a nalgebra::DMatrix<Real>>,
+    pub events: &'a [Event],
+}
+
+/// A Monte-Carlo average over runs with its confidence bounds, one value per step (`None` where undefined).
+#[derive(Clone, Copy, Debug)]
+pub struct McSeries<'a> {
+    /// Series name, one entity path part: ASCII letters, digits, `_` or `-` (e.g. `pose_nees`, `nis_per_dof`).
+    pub name: &'a str,
+    pub steps: &'a [u64],
+    pub mean: &'a [Option<Real>],
+    pub lo: &'a [Option<Real>],
+    pub hi: &'a [Option<Real>],
+}

@@ -1,0 +1,51 @@
+//! Entity paths and timeline names of the recording: the layout a viewer user (and a test) can rely on.
+
+/// Parent of everything spatial; carries the y-flip so that +y points up in the 2D view.
+pub const WORLD: &str = "world";
+pub const WALLS: &str = "world/walls";
+pub const OBSTACLES: &str = "world/obstacles";
+pub const LANDMARKS_TRUE: &str = "world/landmarks/true";
+pub const ROBOT_TRUE: &str = "world/robot/true";
+pub const ROBOT_EST: &str = "world/robot/est";
+pub const ROBOT_EST_COV: &str = "world/robot/est/cov";
+/// Trajectories are split into segments `world/trajectory/{true,est}/<k>` (see `trajectory.rs`).
+pub const TRAJECTORY_TRUE: &str = "world/trajectory/true";
+pub const TRAJECTORY_EST: &str = "world/trajectory/est";
+pub const LANDMARKS_EST: &str = "world/landmarks/est";
+/// One child entity per landmark id: `world/landmarks/est/cov/<id>`.
+pub const LANDMARKS_EST_COV: &str = "world/landmarks/est/cov";
+pub const RAYS: &str = "world/sensor/rays";
+
+pub const POSITION_ERROR: &str = "plots/error/position";
+pub const HEADING_ERROR: &str = "plots/error/heading";
+pub const POSE_NEES: &str = "plots/nees/pose";
+pub const POSE_NEES_BOUND_LO: &str = "plots/nees/bound_lo";
+pub const POSE_NEES_BOUND_HI: &str = "plots/nees/bound_hi";
+pub const NIS: &str = "plots/nis/stacked";
+pub const NIS_BOUND_LO: &str = "plots/nis/bound_lo";
+pub const NIS_BOUND_HI: &str = "plots/nis/bound_hi";
+/// Monte-Carlo series live under `plots/mc/<name>/{mean,lo,hi}` and `plots/mc/<name>/runs/<i>`.
+pub const MC: &str = "plots/mc";
+
+pub const CORRELATION: &str = "matrix/correlation";
+pub const EVENTS: &str = "log/events";
+
+/// Sequence timeline: the step index.
+pub const STEP: &str = "step";
+/// Duration timeline: simulated seconds.
+pub const SIM_TIME: &str = "sim_time";
+
+/// `world/landmarks/est/cov/<id>`.
+pub fn landmark_cov(id: u64) -> String {
+    format!("{LANDMARKS_EST_COV}/{id}")
+}
+
+/// `plots/mc/<name>/<part>` for `part` in `mean`, `lo`, `hi`.
+pub fn mc_series(name: &str, part: &str) -> String {
+    format!("{MC}/{name}/{part}")
+}
+
+/// `plots/mc/<name>/runs/<run_index>`.
+pub fn mc_run(name: &str, run_index: usize) -> String {
+    format!("{MC}/{name}/runs/{run_index}")
+}

@@ -1,0 +1,111 @@
+//! Where a recording goes, and the file-system checks made before anything is started.
+
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+
+use crate::RecorderError;
+
+/// The destination of a recording, as `--spawn`, `--connect [URL]` and `--save FILE.rrd` choose it.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Sink {
+    /// Start a `rerun` viewer from PATH and stream to it.
+    Spawn,
+    /// Stream over gRPC to a running viewer; `None` is the local default (`rerun+http://127.0.0.1:9876/proxy`).
+    Connect(Option<String>),
+    /// Write an `.rrd` file, atomically: complete or absent.
+    Save(PathBuf),
+}
+
+/// The name of the viewer executable `spawn` looks for.
+const VIEWER: &str = "rerun";
+
+/// The first `rerun` executable in the directories of a PATH-like value, if any.
+///
+/// Pure in its argument so that tests need not touch the process environment.
+pub fn find_viewer(path_var: &OsStr) -> Option<PathBuf> {
+    let name = format!("{VIEWER}{}", std::env::consts::EXE_SUFFIX);
+    std::env::split_paths(path_var)
+        .map(|dir| dir.join(&name))
+        .find(|candidate| is_executable(candidate))
+}
+
+#[cfg(unix)]
+fn is_executable(path: &Path) -> bool {
+    use std::os::unix::fs::PermissionsExt as _;
+    path.metadata()
+        .is_ok_and(|meta| meta.is_file() && meta.permissions().mode() & 0o111 != 0)
+}
+
+#[cfg(not(unix))]
+fn is_executable(path: &Path) -> bool {
+    path.is_file()
+}
+
+/// The temporary name a `Save` recording is written under, beside the final path: `NAME.partial`.
+pub(crate) fn partial_path(path: &Path) -> Result<PathBuf, RecorderError> {
+    let name = path
+        .file_name()
+        .ok_or_else(|| RecorderError::InvalidSavePath {
+            path: path.to_owned(),
+        })?;
+    let mut partial = name.to_owned();
+    partial.push(".partial");
+    Ok(path.with_file_name(partial))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fake_viewer(dir: &Path, mode: u32) -> PathBuf {
+        let path = dir.join(format!("{VIEWER}{}", std::env::consts::EXE_SUFFIX));
+        std::fs::write(&path, "#!/bin/sh\n").expect("write fake viewer");
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt as _;
+            std::fs::set_permissions(&path, std::fs::Permissions::from_mode(mode)).expect("chmod");
+        }
+        #[cfg(not(unix))]
+        let _ = mode;
+        path
+    }
+
+    #[test]
+    fn finds_the_first_viewer_on_the_path() {
+        let empty = tempfile::tempdir().expect("tempdir");
+        let first = tempfile::tempdir().expect("tempdir");
+        let second = tempfile::tempdir().expect("tempdir");
+        let expected = fake_viewer(first.path(), 0o755);
+        fake_viewer(second.path(), 0o755);
+        let path_var =
+            std::env::join_paths([empty.path(), first.path(), second.path()]).expect("join paths");
+        assert_eq!(find_viewer(&path_var), Some(expected));
+    }
+
+    #[test]
+    fn no_viewer_on_an_empty_or_viewerless_path() {
+        assert_eq!(find_viewer(OsStr::new("")), None);
+        let empty = tempfile::tempdir().expect("tempdir");
+        let path_var = std::env::join_paths([empty.path()]).expect("join paths");
+        assert_eq!(find_viewer(&path_var), None);
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn a_non_executable_file_is_not_a_viewer() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        fake_viewer(dir.path(), 0o644);
+        let path_var = std::env::join_paths([dir.path()]).expect("join paths");
+        assert_eq!(find_viewer(&path_var), None);
+    }
+
+    #[test]
+    fn partial_path_is_beside_the_target() {
+        let partial = partial_path(Path::new("out/run.rrd")).expect("has a file name");
+        assert_eq!(partial, Path::new("out/run.rrd.partial"));
+        assert!(matches!(
+            partial_path(Path::new("/")),
+            Err(RecorderError::InvalidSavePath { .. })
+        ));
+    }
+}

@@ -1,0 +1,149 @@
+//! Colours and the correlation colormap: one place to change the look.
+//!
+//! Truth is drawn in dark grey/black, the estimate in orange; sensor rays by what the filter did with them.
+
+use nalgebra::DMatrix;
+
+use crate::{RayKind, Real, RecorderError};
+
+/// An sRGB colour with alpha.
+pub type Rgba = [u8; 4];
+
+pub const WALLS: Rgba = [60, 60, 60, 255];
+pub const OBSTACLES: Rgba = [140, 86, 75, 255];
+pub const TRUTH: Rgba = [30, 30, 30, 255];
+pub const TRUE_TRAJECTORY: Rgba = [110, 110, 110, 255];
+pub const ESTIMATE: Rgba = [255, 127, 14, 255];
+pub const ESTIMATE_COV: Rgba = [230, 100, 0, 255];
+
+pub const RAY_UPDATED: Rgba = [44, 160, 44, 200];
+pub const RAY_INITIALISED: Rgba = [31, 119, 180, 220];
+pub const RAY_REJECTED: Rgba = [214, 39, 40, 220];
+pub const RAY_CLUTTER: Rgba = [150, 150, 150, 160];
+
+pub const PLOT_POSITION_ERROR: Rgba = [31, 119, 180, 255];
+pub const PLOT_HEADING_ERROR: Rgba = [255, 127, 14, 255];
+pub const PLOT_NEES: Rgba = [31, 119, 180, 255];
+pub const PLOT_NIS: Rgba = [148, 103, 189, 255];
+pub const PLOT_BOUND: Rgba = [120, 120, 120, 255];
+pub const PLOT_MC_MEAN: Rgba = [31, 119, 180, 255];
+/// Individual Monte-Carlo runs: faint, so that the mean and bounds stay readable over a hundred runs.
+pub const PLOT_MC_RUN: Rgba = [100, 100, 100, 50];
+
+/// Line widths of time series, in UI points.
+pub const WIDTH_SERIES: f32 = 1.5;
+pub const WIDTH_MEAN: f32 = 2.5;
+pub const WIDTH_BOUND: f32 = 1.0;
+pub const WIDTH_RUN: f32 = 0.5;
+
+/// The colour of a sensor ray.
+pub fn ray_color(kind: RayKind) -> Rgba {
+    match kind {
+        RayKind::Updated => RAY_UPDATED,
+        RayKind::Initialised => RAY_INITIALISED,
+        RayKind::Rejected => RAY_REJECTED,
+        RayKind::Clutter => RAY_CLUTTER,
+    }
+}
+
+const CORR_NEGATIVE: [Real; 3] = [33.0, 102.0, 172.0];
+const CORR_ZERO: [Real; 3] = [247.0, 247.0, 247.0];
+const CORR_POSITIVE: [Real; 3] = [178.0, 24.0, 43.0];
+/// Entries whose correlation is undefined (a non-positive or non-finite variance).
+pub const CORR_UNDEFINED: [u8; 3] = [0, 0, 0];
+
+/// Diverging colormap for a correlation ρ ∈ [−1, 1]: blue at −1, near-white at 0, red at +1 (clamped).
+pub fn correlation_color(rho: Real) -> [u8; 3] {
+    let t = rho.clamp(-1.0, 1.0);
+    let end = if t < 0.0 {
+        CORR_NEGATIVE
+    } else {
+        CORR_POSITIVE
+    };
+    let w = t.abs();
+    let mix = |i: usize| (CORR_ZERO[i] + w * (end[i] - CORR_ZERO[i])).round() as u8;
+    [mix(0), mix(1), mix(2)]
+}
+
+/// The correlation matrix ρᵢⱼ = Σᵢⱼ / √(Σᵢᵢ Σⱼⱼ) of a covariance, as a row-major RGB image (row i at the top)
+/// with its `[width, height]`.
+///
+/// Correlation rather than covariance, because its scale is fixed: the checkerboard of an EKF-SLAM map (x with
+/// x, y with y strongly correlated) shows whatever the units and uncertainties.
+pub fn correlation_image(cov: &DMatrix<Real>) -> Result<(Vec<u8>, [u32; 2]), RecorderError> {
+    let (rows, cols) = cov.shape();
+    let n = u32::try_from(rows)
+        .ok()
+        .filter(|_| rows == cols)
+        .ok_or(RecorderError::NonSquareCovariance { rows, cols })?;
+    let std_dev: Vec<Option<Real>> = (0..rows)
+        .map(|i| {
+            let v = cov[(i, i)];
+            (v.is_finite() && v > 0.0).then(|| v.sqrt())
+        })
+        .collect();
+    let mut rgb = Vec::with_capacity(rows * cols * 3);
+    for i in 0..rows {
+        for j in 0..cols {
+            let rho = match (std_dev[i], std_dev[j]) {
+                (Some(si), Some(sj)) => Some(cov[(i, j)] / (si * sj)).filter(|r| r.is_finite()),
+                _ => None,
+            };
+            rgb.extend_from_slice(&rho.map_or(CORR_UNDEFINED, correlation_color));
+        }
+    }
+    Ok((rgb, [n, n]))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn colormap_ends_and_middle() {
+        assert_eq!(correlation_color(-1.0), [33, 102, 172]);
+        assert_eq!(correlation_color(0.0), [247, 247, 247]);
+        assert_eq!(correlation_color(1.0), [178, 24, 43]);
+        assert_eq!(correlation_color(7.0), correlation_color(1.0));
+        // Halfway to red.
+        assert_eq!(correlation_color(0.5), [213, 136, 145]);
+    }
+
+    #[test]
+    fn correlation_image_of_a_known_covariance() {
+        // Variances 4 and 9, covariance −6: ρ = −6 / (2·3) = −1. Third state has zero variance.
+        let cov = DMatrix::from_row_slice(3, 3, &[4.0, -6.0, 0.0, -6.0, 9.0, 0.0, 0.0, 0.0, 0.0]);
+        let (rgb, size) = correlation_image(&cov).expect("square");
+        assert_eq!(size, [3, 3]);
+        assert_eq!(rgb.len(), 27);
+        let pixel = |i: usize, j: usize| {
+            [
+                rgb[(i * 3 + j) * 3],
+                rgb[(i * 3 + j) * 3 + 1],
+                rgb[(i * 3 + j) * 3 + 2],
+            ]
+        };
+        assert_eq!(pixel(0, 0), correlation_color(1.0));
+        assert_eq!(pixel(1, 1), correlation_color(1.0));
+        assert_eq!(pixel(0, 1), correlation_color(-1.0));
+        assert_eq!(pixel(1, 0), correlation_color(-1.0));
+        assert_eq!(pixel(2, 2), CORR_UNDEFINED);
+        assert_eq!(pixel(0, 2), CORR_UNDEFINED);
+    }
+
+    #[test]
+    fn non_square_covariance_is_an_error() {
+        let cov = DMatrix::<Real>::zeros(2, 3);
+        assert!(matches!(
+            correlation_image(&cov),
+            Err(RecorderError::NonSquareCovariance { rows: 2, cols: 3 })
+        ));
+    }
+
+    #[test]
+    fn empty_covariance_is_an_empty_image() {
+        let (rgb, size) = correlation_image(&DMatrix::<Real>::zeros(0, 0)).expect("square");
+        assert!(rgb.is_empty());
+        assert_eq!(size, [0, 0]);
+    }
+}

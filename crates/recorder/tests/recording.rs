@@ -1,0 +1,469 @@
+//! Recordings written through the public API, decoded back and checked: what was logged, where, and when.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+
+use ekfslam_recorder::{
+    Event, EventLevel, LandmarkEstimate, McSeries, Ray, RayKind, Recorder, RecorderError, Shape,
+    Sink, StepFrame, WorldView, paths,
+};
+use nalgebra::DMatrix;
+use re_log_encoding::DecoderApp;
+use rerun::components::{Position2D, Scalar, TextLogLevel};
+use rerun::log::{Chunk, LogMsg};
+use rerun::{Arrows2D, Clear, Points2D, Scalars, TextLog, TimelineName};
+
+const STEPS: u64 = 6;
+
+fn world() -> WorldView {
+    WorldView {
+        arena_min: [-2.0, -2.0],
+        arena_max: [2.0, 2.0],
+        obstacles: vec![
+            Shape::Box {
+                center: [0.5, 0.5],
+                half_extents: [0.2, 0.1],
+                angle: 0.3,
+            },
+            Shape::Circle {
+                center: [-1.0, 0.5],
+                radius: 0.25,
+            },
+        ],
+        true_landmarks: vec![(0, [1.5, 0.0]), (1, [0.0, 1.5]), (2, [-1.5, 0.0])],
+        robot_radius: 0.1,
+    }
+}
+
+fn est_pose(step: u64) -> [f64; 3] {
+    [0.1 * step as f64, -0.05 * step as f64, 0.2 * step as f64]
+}
+
+fn pose_nees(step: u64) -> f64 {
+    1.0 + 0.37 * step as f64
+}
+
+/// Logs `STEPS` steps; the map grows by one landmark per step up to three.
+fn log_run(recorder: &mut Recorder) {
+    recorder.log_world(&world()).expect("log world");
+    let events = [
+        Event {
+            level: EventLevel::Info,
+            text: "new landmark".into(),
+        },
+        Event {
+            level: EventLevel::Warning,
+            text: "rejected an outlier".into(),
+        },
+    ];
+    for step in 0..STEPS {
+        let landmarks: Vec<LandmarkEstimate> = (0..(step + 1).min(3))
+            .map(|id| LandmarkEstimate {
+                id,
+                mean: [id as f64, 1.0],
+                cov: [[0.04, 0.01], [0.01, 0.02]],
+            })
+            .collect();
+        let rays = [
+            Ray {
+                from: [0.0, 0.0],
+                to: [1.0, 0.0],
+                kind: RayKind::Updated,
+            },
+            Ray {
+                from: [0.0, 0.0],
+                to: [0.0, 1.0],
+                kind: RayKind::Clutter,
+            },
+        ];
+        let n = 3 + 2 * landmarks.len();
+        let cov = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.1 });
+        let frame = StepFrame {
+            step,
+            time: 0.1 * step as f64,
+            true_pose: Some([0.0, 0.0, 0.0]),
+            est_pose: est_pose(step),
+            est_pose_cov: [[0.01, 0.0, 0.0], [0.0, 0.02, 0.0], [0.0, 0.0, 0.001]],
+            landmarks: &landmarks,
+            rays: &rays,
+            position_error: Some(0.01 * step as f64),
+            heading_error: Some(0.001),
+            pose_nees: Some(pose_nees(step)),
+            pose_nees_bounds: Some((0.216, 9.348)),
+            nis: (step > 0).then_some(2.0),
+            nis_bounds: (step > 0).then_some((0.1, 7.4)),
+            covariance: Some(&cov),
+            events: if step == 2 { &events } else { &[] },
+        };
+        recorder.log_step(&frame).expect("log step");
+    }
+}
+
+fn decode_file(path: &Path) -> Vec<LogMsg> {
+    let file = std::fs::File::open(path).expect("open recording");
+    DecoderApp::decode_eager(std::io::BufReader::new(file))
+        .expect("an rrd file")
+        .collect::<Result<Vec<_>, _>>()
+        .expect("well-formed messages")
+}
+
+/// The chunks of the recording store (not the blueprint).
+fn recording_chunks(msgs: &[LogMsg]) -> Vec<Chunk> {
+    msgs.iter()
+        .filter_map(|msg| match msg {
+            LogMsg::ArrowMsg(store, arrow) if store.is_recording() => {
+                Some(Chunk::from_arrow_msg(arrow).expect("a chunk"))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+fn at<'a>(chunks: &'a [Chunk], path: &str) -> Vec<&'a Chunk> {
+    chunks
+        .iter()
+        .filter(|c| c.entity_path().to_string() == format!("/{path}"))
+        .collect()
+}
+
+/// `(step, value)` of every row of `path` that has component `C`, sorted by step.
+fn rows<C: rerun::Component + Clone>(
+    chunks: &[Chunk],
+    path: &str,
+    component: rerun::ComponentIdentifier,
+) -> Vec<(i64, Vec<C>)> {
+    let step = TimelineName::from(paths::STEP);
+    let mut out = Vec::new();
+    for chunk in at(chunks, path) {
+        if chunk.components().get_array(component).is_none() {
+            continue;
+        }
+        let times = chunk
+            .timelines()
+            .get(&step)
+            .expect("on the step timeline")
+            .times_raw()
+            .to_vec();
+        let values: Vec<Vec<C>> = chunk
+            .iter_component::<C>(component)
+            .map(|v| v.to_vec())
+            .collect();
+        assert_eq!(times.len(), values.len(), "{path}: one value batch per row");
+        out.extend(times.into_iter().zip(values));
+    }
+    out.sort_by_key(|(t, _)| *t);
+    out
+}
+
+fn scalars(chunks: &[Chunk], path: &str) -> Vec<(i64, f64)> {
+    rows::<Scalar>(chunks, path, Scalars::descriptor_scalars().component)
+        .into_iter()
+        .map(|(t, v)| {
+            assert_eq!(v.len(), 1);
+            (t, v[0].0.0)
+        })
+        .collect()
+}
+
+#[test]
+fn saved_recording_has_the_layout_and_values() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("run.rrd");
+    let mut recorder =
+        Recorder::open("ekfslam_test", "run-1", &Sink::Save(path.clone())).expect("open");
+    log_run(&mut recorder);
+    assert!(!path.exists(), "the final name appears only when finished");
+    let finished = recorder.finish().expect("finish");
+    assert_eq!(finished.as_deref(), Some(path.as_path()));
+    assert!(!dir.path().join("run.rrd.partial").exists());
+
+    let msgs = decode_file(&path);
+    assert!(
+        msgs.iter()
+            .any(|m| matches!(m, LogMsg::ArrowMsg(store, _) if store.is_blueprint())),
+        "a blueprint is included"
+    );
+    let chunks = recording_chunks(&msgs);
+    let entities: BTreeSet<String> = chunks.iter().map(|c| c.entity_path().to_string()).collect();
+    let expected = [
+        paths::WORLD.to_owned(),
+        paths::WALLS.to_owned(),
+        paths::OBSTACLES.to_owned(),
+        paths::LANDMARKS_TRUE.to_owned(),
+        paths::ROBOT_TRUE.to_owned(),
+        paths::ROBOT_EST.to_owned(),
+        paths::ROBOT_EST_COV.to_owned(),
+        format!("{}/0", paths::TRAJECTORY_TRUE),
+        format!("{}/0", paths::TRAJECTORY_EST),
+        paths::LANDMARKS_EST.to_owned(),
+        paths::landmark_cov(0),
+        paths::landmark_cov(2),
+        paths::RAYS.to_owned(),
+        paths::POSITION_ERROR.to_owned(),
+        paths::HEADING_ERROR.to_owned(),
+        paths::POSE_NEES.to_owned(),
+        paths::POSE_NEES_BOUND_LO.to_owned(),
+        paths::POSE_NEES_BOUND_HI.to_owned(),
+        paths::NIS.to_owned(),
+        paths::NIS_BOUND_LO.to_owned(),
+        paths::NIS_BOUND_HI.to_owned(),
+        paths::CORRELATION.to_owned(),
+        paths::EVENTS.to_owned(),
+    ];
+    for path in expected {
+        assert!(
+            entities.contains(&format!("/{path}")),
+            "missing {path} in {entities:?}"
+        );
+    }
+
+    // The world is static; the robot is not.
+    for path in [
+        paths::WORLD,
+        paths::WALLS,
+        paths::OBSTACLES,
+        paths::LANDMARKS_TRUE,
+    ] {
+        let found = at(&chunks, path);
+        assert!(
+            !found.is_empty() && found.iter().all(|c| c.is_static()),
+            "{path} must be static"
+        );
+    }
+    assert!(at(&chunks, paths::ROBOT_EST).iter().all(|c| !c.is_static()));
+
+    // One estimated pose per step, at the estimated position, also on the sim_time timeline.
+    let origins = rows::<Position2D>(
+        &chunks,
+        paths::ROBOT_EST,
+        Arrows2D::descriptor_origins().component,
+    );
+    assert_eq!(origins.len(), STEPS as usize);
+    for (i, (t, origin)) in origins.iter().enumerate() {
+        assert_eq!(*t, i as i64);
+        let p = est_pose(i as u64);
+        assert_eq!(
+            origin.as_slice(),
+            &[Position2D::new(p[0] as f32, p[1] as f32)]
+        );
+    }
+    let sim_time = TimelineName::from(paths::SIM_TIME);
+    assert!(
+        at(&chunks, paths::ROBOT_EST)
+            .iter()
+            .all(|c| c.timelines().contains_key(&sim_time))
+    );
+
+    // The map in the last frame holds three landmarks.
+    let landmarks = rows::<Position2D>(
+        &chunks,
+        paths::LANDMARKS_EST,
+        Points2D::descriptor_positions().component,
+    );
+    assert_eq!(landmarks.len(), STEPS as usize);
+    assert_eq!(landmarks.last().map(|(_, p)| p.len()), Some(3));
+    assert_eq!(landmarks.first().map(|(_, p)| p.len()), Some(1));
+
+    // Scalars round-trip exactly; NIS only where it was given.
+    let nees = scalars(&chunks, paths::POSE_NEES);
+    let expected: Vec<(i64, f64)> = (0..STEPS).map(|s| (s as i64, pose_nees(s))).collect();
+    assert_eq!(nees, expected);
+    assert_eq!(
+        scalars(&chunks, paths::POSE_NEES_BOUND_HI).len(),
+        STEPS as usize
+    );
+    let nis = scalars(&chunks, paths::NIS);
+    assert_eq!(nis.first(), Some(&(1, 2.0)));
+    assert_eq!(nis.len(), STEPS as usize - 1);
+
+    // The warning event keeps its level.
+    let levels = rows::<TextLogLevel>(
+        &chunks,
+        paths::EVENTS,
+        TextLog::descriptor_level().component,
+    );
+    let levels: Vec<String> = levels
+        .iter()
+        .flat_map(|(_, l)| l.iter().map(|l| l.as_str().to_owned()))
+        .collect();
+    assert_eq!(levels, [TextLogLevel::INFO, TextLogLevel::WARN]);
+}
+
+#[test]
+fn a_dropped_recorder_leaves_no_file() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("failed.rrd");
+    {
+        let mut recorder =
+            Recorder::open("ekfslam_test", "failed", &Sink::Save(path.clone())).expect("open");
+        log_run(&mut recorder);
+        assert!(
+            dir.path().join("failed.rrd.partial").exists(),
+            "written under the temporary name"
+        );
+    }
+    let left: Vec<_> = std::fs::read_dir(dir.path()).expect("read dir").collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn saving_into_a_missing_directory_is_an_error() {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("no/such/dir/run.rrd");
+    let result = Recorder::open("ekfslam_test", "x", &Sink::Save(path));
+    assert!(matches!(result, Err(RecorderError::Rerun(_))));
+}
+
+fn memory_chunks(recorder: Recorder, storage: &rerun::sink::MemorySinkStorage) -> Vec<Chunk> {
+    assert_eq!(recorder.finish().expect("finish"), None);
+    recording_chunks(&storage.take())
+}
+
+#[test]
+fn a_landmark_that_leaves_the_map_is_cleared() {
+    let (mut recorder, storage) = Recorder::memory("ekfslam_test").expect("memory");
+    let landmark = |id| LandmarkEstimate {
+        id,
+        mean: [0.0, 0.0],
+        cov: [[1.0, 0.0], [0.0, 1.0]],
+    };
+    let pose_cov = [[0.0; 3]; 3];
+    for (step, landmarks) in [(0, vec![landmark(1), landmark(2)]), (1, vec![landmark(1)])] {
+        let frame = StepFrame {
+            step,
+            time: step as f64,
+            true_pose: None,
+            est_pose: [0.0; 3],
+            est_pose_cov: pose_cov,
+            landmarks: &landmarks,
+            rays: &[],
+            position_error: None,
+            heading_error: None,
+            pose_nees: None,
+            pose_nees_bounds: None,
+            nis: None,
+            nis_bounds: None,
+            covariance: None,
+            events: &[],
+        };
+        recorder.log_step(&frame).expect("log step");
+    }
+    let chunks = memory_chunks(recorder, &storage);
+    let cleared = |id| {
+        rows::<rerun::components::ClearIsRecursive>(
+            &chunks,
+            &paths::landmark_cov(id),
+            Clear::descriptor_is_recursive().component,
+        )
+        .into_iter()
+        .map(|(t, _)| t)
+        .collect::<Vec<_>>()
+    };
+    assert_eq!(cleared(2), [1]);
+    assert!(cleared(1).is_empty());
+    // Without truth, nothing is logged for it.
+    assert!(at(&chunks, paths::ROBOT_TRUE).is_empty());
+}
+
+#[test]
+fn monte_carlo_series_round_trip() {
+    let (mut recorder, storage) = Recorder::memory("ekfslam_test").expect("memory");
+    let steps = [0, 10, 20, 30];
+    let mean = [None, Some(3.1), Some(2.9), Some(f64::NAN)];
+    let lo = [Some(2.5); 4];
+    let hi = [Some(3.5); 4];
+    let series = McSeries {
+        name: "pose_nees",
+        steps: &steps,
+        mean: &mean,
+        lo: &lo,
+        hi: &hi,
+    };
+    recorder.log_mc_series(&series).expect("log series");
+    recorder
+        .log_mc_run(
+            "pose_nees",
+            3,
+            &steps,
+            &[Some(1.0), Some(2.0), None, Some(4.0)],
+        )
+        .expect("log run");
+
+    let bad_length = McSeries {
+        hi: &hi[..3],
+        ..series
+    };
+    assert!(matches!(
+        recorder.log_mc_series(&bad_length),
+        Err(RecorderError::LengthMismatch {
+            field: "hi",
+            steps: 4,
+            values: 3,
+            ..
+        })
+    ));
+    assert!(matches!(
+        recorder.log_mc_run("pose/nees", 0, &steps, &mean),
+        Err(RecorderError::InvalidSeriesName(_))
+    ));
+
+    let chunks = memory_chunks(recorder, &storage);
+    // `None` and non-finite values are skipped, the rest keep their step.
+    assert_eq!(
+        scalars(&chunks, &paths::mc_series("pose_nees", "mean")),
+        [(10, 3.1), (20, 2.9)]
+    );
+    assert_eq!(
+        scalars(&chunks, &paths::mc_series("pose_nees", "lo")).len(),
+        4
+    );
+    assert_eq!(
+        scalars(&chunks, &paths::mc_run("pose_nees", 3)),
+        [(0, 1.0), (10, 2.0), (30, 4.0)]
+    );
+}
+
+#[test]
+fn invalid_time_and_step_are_errors() {
+    let (mut recorder, _storage) = Recorder::memory("ekfslam_test").expect("memory");
+    let frame = StepFrame {
+        step: 0,
+        time: f64::NAN,
+        true_pose: None,
+        est_pose: [0.0; 3],
+        est_pose_cov: [[0.0; 3]; 3],
+        landmarks: &[],
+        rays: &[],
+        position_error: None,
+        heading_error: None,
+        pose_nees: None,
+        pose_nees_bounds: None,
+        nis: None,
+        nis_bounds: None,
+        covariance: None,
+        events: &[],
+    };
+    assert!(matches!(
+        recorder.log_step(&frame),
+        Err(RecorderError::NonFiniteTime(_))
+    ));
+    let frame = StepFrame {
+        step: u64::MAX,
+        time: 0.0,
+        ..frame
+    };
+    assert!(matches!(
+        recorder.log_step(&frame),
+        Err(RecorderError::StepOutOfRange(u64::MAX))
+    ));
+    let wide = DMatrix::zeros(2, 3);
+    let frame = StepFrame {
+        step: 1,
+        covariance: Some(&wide),
+        ..frame
+    };
+    assert!(matches!(
+        recorder.log_step(&frame),
+        Err(RecorderError::NonSquareCovariance { .. })
+    ));
+}

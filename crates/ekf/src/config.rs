@@ -1,0 +1,126 @@
+//! Inputs of the filter: controls, observations and the configuration.
+
+use crate::{Matrix2, Matrix3, Real, Vector2};
+
+/// One motion command, in the form the motion model consumes it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Control {
+    /// Translational speed `v` (m/s) and turn rate `omega` (rad/s) held for `dt` seconds (Probabilistic Robotics
+    /// velocity model, exact circular arc).
+    Velocity { v: Real, omega: Real, dt: Real },
+    /// Rotate by `rot1`, translate by `trans`, rotate by `rot2` (Probabilistic Robotics odometry model).
+    Odometry { rot1: Real, trans: Real, rot2: Real },
+}
+
+/// The motion noise the filter assumes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MotionNoise {
+    /// For [`Control::Velocity`]: `M = diag(a1 v^2 + a2 w^2, a3 v^2 + a4 w^2, a5 v^2 + a6 w^2)` over
+    /// `(v, w, gamma)`, mapped into the pose as `V M V^T` (`gamma` is the final rotation rate).
+    VelocityAlpha([Real; 6]),
+    /// For [`Control::Odometry`]: `M = diag(a1 rot1^2 + a2 trans^2, a3 trans^2 + a4 (rot1^2 + rot2^2),
+    /// a1 rot2^2 + a2 trans^2)` over `(rot1, trans, rot2)`, mapped as `V M V^T`.
+    OdometryAlpha([Real; 4]),
+    /// A fixed `R` added to the robot block each prediction, for either control (the Freiburg exercise uses
+    /// `diag(0.1, 0.1, 0.01)`).
+    Additive(Matrix3<Real>),
+}
+
+/// A measurement of one landmark, in the robot frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Measurement {
+    /// Range (m) and bearing (rad, from the robot's heading; any value, it is wrapped where differences form).
+    RangeBearing { range: Real, bearing: Real },
+    /// The landmark's position relative to the robot, in the robot frame: `z = R(theta)^T (m - p)`.
+    Cartesian { x: Real, y: Real },
+}
+
+impl Measurement {
+    /// The measurement as a plain 2-vector: `(range, bearing)` or `(x, y)`.
+    pub fn vector(&self) -> Vector2<Real> {
+        match *self {
+            Measurement::RangeBearing { range, bearing } => Vector2::new(range, bearing),
+            Measurement::Cartesian { x, y } => Vector2::new(x, y),
+        }
+    }
+
+    /// A measurement of the same kind with the components of `v`.
+    pub fn with_vector(&self, v: &Vector2<Real>) -> Measurement {
+        match self {
+            Measurement::RangeBearing { .. } => Measurement::RangeBearing {
+                range: v.x,
+                bearing: v.y,
+            },
+            Measurement::Cartesian { .. } => Measurement::Cartesian { x: v.x, y: v.y },
+        }
+    }
+}
+
+/// One observation as the filter gets it; `cov` is the filter's ASSUMED noise Q for it (the harness computes it,
+/// e.g. distance-dependent). It must be symmetric and positive semi-definite.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Observation {
+    /// The landmark's identity when known; `None` for anonymous returns (clutter).
+    pub id: Option<u64>,
+    pub z: Measurement,
+    pub cov: Matrix2<Real>,
+}
+
+/// How the observations of one update are fused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum UpdateMode {
+    /// One observation after the other, each linearised at the state the previous ones produced.
+    Sequential,
+    /// All observations stacked into one correction, linearised at the predicted state.
+    Batch,
+}
+
+/// How the covariance is corrected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum CovarianceUpdate {
+    /// `Sigma' = Sigma - K S K^T`.
+    Standard,
+    /// `Sigma' = (I - K H) Sigma (I - K H)^T + K Q K^T`, first-order insensitive to errors in the gain.
+    Joseph,
+}
+
+/// How a landmark seen for the first time enters the state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum LandmarkInit {
+    /// `m = g(pose, z)`, `Sigma_mm = Gr Sigma_rr Gr^T + Gz Q Gz^T`, `Sigma_mx = Gr Sigma_rx`. The observation only
+    /// initialises (after the step's re-observations corrected the state); it is not fused again and has no NIS.
+    CrossCovariance,
+    /// Freiburg course-exact mode: mean from the first observation, covariance `variance * I`, no cross terms; the
+    /// observation is still part of that step's correction, with zero innovation.
+    Prior { variance: Real },
+}
+
+/// How observations are matched to landmarks. Only known ids for now; nearest neighbour and JCBB come later.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Association {
+    KnownIds,
+}
+
+/// Everything that selects the filter's behaviour.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FilterConfig {
+    pub motion_noise: MotionNoise,
+    pub update_mode: UpdateMode,
+    pub covariance_update: CovarianceUpdate,
+    pub landmark_init: LandmarkInit,
+    pub association: Association,
+}
+
+impl FilterConfig {
+    /// The textbook defaults for a motion noise: sequential, standard covariance update, full cross-covariance
+    /// initialisation, known ids.
+    pub fn new(motion_noise: MotionNoise) -> Self {
+        Self {
+            motion_noise,
+            update_mode: UpdateMode::Sequential,
+            covariance_update: CovarianceUpdate::Standard,
+            landmark_init: LandmarkInit::CrossCovariance,
+            association: Association::KnownIds,
+        }
+    }
+}

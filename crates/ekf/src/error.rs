@@ -1,0 +1,55 @@
+//! The filter's error type. Every message names the step (number of predictions so far) and, where one is
+//! involved, the landmark.
+
+/// Why a filter operation failed. A failed operation leaves the filter's state unchanged.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FilterError {
+    /// A matrix that must be positive definite is not (an innovation covariance `S`, or a covariance whose
+    /// inverse is needed). Never replaced by a substitute such as the identity.
+    #[error("step {step}{}: innovation covariance S is not positive definite", on_landmark(.landmark))]
+    NotPositiveDefinite { step: u64, landmark: Option<u64> },
+    /// A computed or supplied value is NaN or infinite.
+    #[error("step {step}{}: {what} is not finite", on_landmark(.landmark))]
+    NonFinite {
+        step: u64,
+        what: &'static str,
+        landmark: Option<u64>,
+    },
+    /// A supplied covariance is not symmetric positive semi-definite.
+    #[error("step {step}{}: {what} is not a symmetric positive semi-definite covariance", on_landmark(.landmark))]
+    InvalidCovariance {
+        step: u64,
+        what: &'static str,
+        landmark: Option<u64>,
+    },
+    /// The motion noise model does not fit the kind of control given.
+    #[error("step {step}: motion noise {noise} cannot be used with a {control} control")]
+    NoiseDoesNotFitControl {
+        step: u64,
+        control: &'static str,
+        noise: &'static str,
+    },
+    /// A velocity control with a negative time step.
+    #[error("step {step}: time step dt = {dt} is negative")]
+    NegativeTimeStep { step: u64, dt: f64 },
+    /// The ideal (truth-linearised) update was not given the true position of an observed landmark.
+    #[error("step {step}, landmark {landmark}: no true position supplied for the linearisation")]
+    MissingTruth { step: u64, landmark: u64 },
+    /// A statistic was asked of inputs whose sizes do not fit together.
+    #[error("{what}: expected dimension {expected}, found {found}")]
+    DimensionMismatch {
+        what: &'static str,
+        expected: usize,
+        found: usize,
+    },
+    /// A statistic needs the inverse of a covariance that is not positive definite.
+    #[error("{what}: covariance is not positive definite")]
+    SingularCovariance { what: &'static str },
+}
+
+fn on_landmark(landmark: &Option<u64>) -> String {
+    match landmark {
+        Some(id) => format!(", landmark {id}"),
+        None => String::new(),
+    }
+}

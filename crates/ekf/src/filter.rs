@@ -1,0 +1,787 @@
+//! The EKF-SLAM filter: state, prediction, update and landmark initialisation.
+
+use std::collections::{HashMap, HashSet};
+
+use nalgebra::{Cholesky, Matrix2xX, SMatrix};
+
+use crate::correction::{HBlock, LowRank, PriorCov, h_times};
+use crate::models::{self, MotionPrediction};
+use crate::{
+    Control, CovarianceUpdate, DMatrix, DVector, FilterConfig, FilterError, LandmarkInit, Matrix2,
+    Matrix3, MotionNoise, Observation, ObservationReport, Outcome, Real, RejectReason, UpdateMode,
+    UpdateReport, Vector2, Vector3, wrap_angle,
+};
+
+/// EKF-SLAM with known data association. State `[x, y, theta, m1x, m1y, ...]`, landmarks in the order first seen.
+#[derive(Clone, Debug)]
+pub struct EkfSlam {
+    config: FilterConfig,
+    mean: DVector<Real>,
+    cov: DMatrix<Real>,
+    ids: Vec<u64>,
+    slots: HashMap<u64, usize>,
+    step: u64,
+}
+
+/// Where the Jacobians are evaluated: at the estimate (the filter proper) or at a supplied true state (the
+/// "ideal EKF" of consistency studies). Predicted measurements and means always come from the estimate.
+#[derive(Clone, Copy)]
+enum Linearisation<'a> {
+    Estimate,
+    Truth {
+        pose: Vector3<Real>,
+        landmark: &'a dyn Fn(u64) -> Option<Vector2<Real>>,
+    },
+}
+
+/// An observation that takes part in this update.
+#[derive(Clone, Copy, Debug)]
+struct Used {
+    /// Index into the update's observation slice.
+    index: usize,
+    id: u64,
+    /// Landmark slot (new landmarks get the next free slots, in order of appearance).
+    slot: usize,
+    is_new: bool,
+    cov: Matrix2<Real>,
+}
+
+impl Used {
+    fn column(&self) -> usize {
+        3 + 2 * self.slot
+    }
+}
+
+/// A landmark initialised with cross-covariance: its mean and its rows of the grown covariance, up to and
+/// including its own 2x2 block.
+type NewLandmark = (Vector2<Real>, Matrix2xX<Real>);
+
+/// Innovation, its covariance and NIS of one corrected observation.
+type Innovation = (Vector2<Real>, Matrix2<Real>, Real);
+
+impl EkfSlam {
+    /// A filter with no landmarks. `initial_cov` must be symmetric positive semi-definite (zero is fine).
+    pub fn new(
+        initial_pose: Vector3<Real>,
+        initial_cov: Matrix3<Real>,
+        config: FilterConfig,
+    ) -> Result<Self, FilterError> {
+        validate_config(&config)?;
+        if !initial_pose.iter().all(|v| v.is_finite()) {
+            return Err(FilterError::NonFinite {
+                step: 0,
+                what: "initial pose",
+                landmark: None,
+            });
+        }
+        let initial_cov =
+            checked_covariance(&initial_cov).ok_or(FilterError::InvalidCovariance {
+                step: 0,
+                what: "initial pose covariance",
+                landmark: None,
+            })?;
+        let mean = DVector::from_column_slice(&[
+            initial_pose.x,
+            initial_pose.y,
+            wrap_angle(initial_pose.z),
+        ]);
+        let cov = DMatrix::from_column_slice(3, 3, initial_cov.as_slice());
+        Ok(Self {
+            config,
+            mean,
+            cov,
+            ids: Vec::new(),
+            slots: HashMap::new(),
+            step: 0,
+        })
+    }
+
+    /// Prediction: `mu_r <- g(mu_r, u)`, `Sigma_rr <- G Sigma_rr G^T + V M V^T` (or `+ R`), `Sigma_rm <- G Sigma_rm`.
+    /// O(N): only the robot rows and columns change.
+    pub fn predict(&mut self, u: &Control) -> Result<(), FilterError> {
+        self.predict_with(u, None)
+    }
+
+    /// FOR CONSISTENCY STUDIES ONLY (the "ideal EKF" reference): like [`Self::predict`], but `G` and `V` are
+    /// evaluated at the supplied true pose instead of the estimate. A filter in use never calls this.
+    pub fn predict_linearised_at(
+        &mut self,
+        u: &Control,
+        true_pose: &Vector3<Real>,
+    ) -> Result<(), FilterError> {
+        self.predict_with(u, Some(*true_pose))
+    }
+
+    /// Correction with the observations of one time step (known ids). Re-observed landmarks correct the state
+    /// (sequentially or stacked, per the configuration), then landmarks seen for the first time are added.
+    /// Anonymous observations and repeats of an id within the step are rejected and reported.
+    /// On error the state is unchanged.
+    pub fn update(&mut self, obs: &[Observation]) -> Result<UpdateReport, FilterError> {
+        self.update_with(obs, Linearisation::Estimate)
+    }
+
+    /// FOR CONSISTENCY STUDIES ONLY (the "ideal EKF" reference): like [`Self::update`], but the Jacobians `H`
+    /// (and `Gr`, `Gz` of new landmarks) are evaluated at the true pose and the true landmark positions that
+    /// `true_landmark(id)` returns; innovations still compare with the estimate. A filter in use never calls
+    /// this.
+    pub fn update_linearised_at(
+        &mut self,
+        obs: &[Observation],
+        true_pose: &Vector3<Real>,
+        true_landmark: impl Fn(u64) -> Option<Vector2<Real>>,
+    ) -> Result<UpdateReport, FilterError> {
+        self.update_with(
+            obs,
+            Linearisation::Truth {
+                pose: *true_pose,
+                landmark: &true_landmark,
+            },
+        )
+    }
+
+    /// Number of predictions so far (named in error messages).
+    pub fn step(&self) -> u64 {
+        self.step
+    }
+
+    pub fn config(&self) -> &FilterConfig {
+        &self.config
+    }
+
+    pub fn pose(&self) -> Vector3<Real> {
+        Vector3::new(self.mean[0], self.mean[1], self.mean[2])
+    }
+
+    pub fn pose_cov(&self) -> Matrix3<Real> {
+        self.cov.fixed_view::<3, 3>(0, 0).into_owned()
+    }
+
+    /// Landmark ids in slot order (the order of the state).
+    pub fn landmark_ids(&self) -> &[u64] {
+        &self.ids
+    }
+
+    /// Mean and 2x2 covariance of a mapped landmark.
+    pub fn landmark(&self, id: u64) -> Option<(Vector2<Real>, Matrix2<Real>)> {
+        let col = 3 + 2 * self.slots.get(&id)?;
+        Some((
+            self.mean.fixed_rows::<2>(col).into_owned(),
+            self.cov.fixed_view::<2, 2>(col, col).into_owned(),
+        ))
+    }
+
+    pub fn mean(&self) -> &DVector<Real> {
+        &self.mean
+    }
+
+    pub fn cov(&self) -> &DMatrix<Real> {
+        &self.cov
+    }
+
+    fn predict_with(
+        &mut self,
+        u: &Control,
+        linearise_at: Option<Vector3<Real>>,
+    ) -> Result<(), FilterError> {
+        let step = self.step + 1;
+        let pose = self.pose();
+        let motion = |at: &Vector3<Real>| -> Result<MotionPrediction, FilterError> {
+            match *u {
+                Control::Velocity { v, omega, dt } => {
+                    if !(v.is_finite() && omega.is_finite() && dt.is_finite()) {
+                        return Err(FilterError::NonFinite {
+                            step,
+                            what: "velocity control",
+                            landmark: None,
+                        });
+                    }
+                    if dt < 0.0 {
+                        return Err(FilterError::NegativeTimeStep { step, dt });
+                    }
+                    Ok(models::velocity_motion(at, v, omega, 0.0, dt))
+                }
+                Control::Odometry { rot1, trans, rot2 } => {
+                    if !(rot1.is_finite() && trans.is_finite() && rot2.is_finite()) {
+                        return Err(FilterError::NonFinite {
+                            step,
+                            what: "odometry control",
+                            landmark: None,
+                        });
+                    }
+                    Ok(models::odometry_motion(at, rot1, trans, rot2))
+                }
+            }
+        };
+        let predicted = motion(&pose)?;
+        let jacobians = match linearise_at {
+            Some(true_pose) => motion(&true_pose)?,
+            None => predicted,
+        };
+        let (g, v) = (jacobians.dg_dpose, jacobians.dg_du);
+        let added = match (self.config.motion_noise, *u) {
+            (MotionNoise::Additive(r), _) => r,
+            (
+                MotionNoise::VelocityAlpha(alpha),
+                Control::Velocity {
+                    v: speed, omega, ..
+                },
+            ) => v * models::velocity_noise(&alpha, speed, omega) * v.transpose(),
+            (MotionNoise::OdometryAlpha(alpha), Control::Odometry { rot1, trans, rot2 }) => {
+                v * models::odometry_noise(&alpha, rot1, trans, rot2) * v.transpose()
+            }
+            (MotionNoise::VelocityAlpha(_), Control::Odometry { .. }) => {
+                return Err(FilterError::NoiseDoesNotFitControl {
+                    step,
+                    control: "odometry",
+                    noise: "VelocityAlpha",
+                });
+            }
+            (MotionNoise::OdometryAlpha(_), Control::Velocity { .. }) => {
+                return Err(FilterError::NoiseDoesNotFitControl {
+                    step,
+                    control: "velocity",
+                    noise: "OdometryAlpha",
+                });
+            }
+        };
+        let sigma_rr = self.pose_cov();
+        let sigma_rr = symmetrised(&(g * sigma_rr * g.transpose() + added));
+        if !(predicted
+            .pose
+            .iter()
+            .chain(g.iter())
+            .chain(sigma_rr.iter())
+            .all(|x| x.is_finite()))
+        {
+            return Err(FilterError::NonFinite {
+                step,
+                what: "predicted pose or covariance",
+                landmark: None,
+            });
+        }
+
+        let n = self.mean.len();
+        self.mean.fixed_rows_mut::<3>(0).copy_from(&predicted.pose);
+        self.cov.fixed_view_mut::<3, 3>(0, 0).copy_from(&sigma_rr);
+        for j in 3..n {
+            let column = g * self.cov.fixed_view::<3, 1>(0, j);
+            self.cov.fixed_view_mut::<3, 1>(0, j).copy_from(&column);
+            self.cov
+                .fixed_view_mut::<1, 3>(j, 0)
+                .copy_from(&column.transpose());
+        }
+        self.step = step;
+        Ok(())
+    }
+
+    fn update_with(
+        &mut self,
+        obs: &[Observation],
+        lin: Linearisation<'_>,
+    ) -> Result<UpdateReport, FilterError> {
+        let step = self.step;
+        let n = self.mean.len();
+
+        // Association by known id; rejects are decided before any arithmetic.
+        let mut outcomes: Vec<Option<Outcome>> = vec![None; obs.len()];
+        let mut seen = HashSet::new();
+        let (mut reobserved, mut new) = (Vec::new(), Vec::new());
+        for (index, o) in obs.iter().enumerate() {
+            let Some(id) = o.id else {
+                outcomes[index] = Some(Outcome::Rejected(RejectReason::NoId));
+                continue;
+            };
+            if !seen.insert(id) {
+                outcomes[index] = Some(Outcome::Rejected(RejectReason::DuplicateInStep));
+                continue;
+            }
+            let cov = validated_observation(o, id, step)?;
+            match self.slots.get(&id) {
+                Some(&slot) => reobserved.push(Used {
+                    index,
+                    id,
+                    slot,
+                    is_new: false,
+                    cov,
+                }),
+                None => new.push(Used {
+                    index,
+                    id,
+                    slot: self.ids.len() + new.len(),
+                    is_new: true,
+                    cov,
+                }),
+            }
+        }
+
+        let (corrected, prior_variance) = match self.config.landmark_init {
+            LandmarkInit::CrossCovariance => (reobserved.clone(), None),
+            LandmarkInit::Prior { variance } => {
+                let mut all: Vec<Used> = reobserved.iter().chain(&new).copied().collect();
+                all.sort_by_key(|u| u.index);
+                (all, Some(variance))
+            }
+        };
+        let dim = n + if prior_variance.is_some() {
+            2 * new.len()
+        } else {
+            0
+        };
+        let prior = PriorCov {
+            cov: &self.cov,
+            dim,
+            extra_variance: prior_variance.unwrap_or(0.0),
+        };
+        let mut mean = self.mean.clone().resize_vertically(dim, 0.0);
+        let mut correction = LowRank::new(dim);
+        let mut innovations: Vec<Option<Innovation>> = vec![None; obs.len()];
+        let ctx = CorrectionContext {
+            obs,
+            lin,
+            step,
+            form: self.config.covariance_update,
+        };
+        let stacked_nis = match self.config.update_mode {
+            UpdateMode::Sequential => ctx.sequential(
+                &prior,
+                &mut correction,
+                &mut mean,
+                &corrected,
+                &mut innovations,
+            )?,
+            UpdateMode::Batch => ctx.batch(
+                &prior,
+                &mut correction,
+                &mut mean,
+                &corrected,
+                &mut innovations,
+            )?,
+        };
+        if !(correction.is_finite() && mean.iter().all(|v| v.is_finite())) {
+            return Err(FilterError::NonFinite {
+                step,
+                what: "corrected state",
+                landmark: None,
+            });
+        }
+        let initialised = match prior_variance {
+            None if !new.is_empty() => ctx.initialise(&prior, &correction, &mean, &new)?,
+            _ => Vec::new(),
+        };
+
+        // Commit: nothing below can fail.
+        if let Some(variance) = prior_variance {
+            self.cov.resize_mut(dim, dim, 0.0);
+            for i in n..dim {
+                self.cov[(i, i)] = variance;
+            }
+        }
+        correction.apply(&mut self.cov);
+        self.mean = mean;
+        if !initialised.is_empty() {
+            let grown = n + 2 * initialised.len();
+            self.cov.resize_mut(grown, grown, 0.0);
+            self.mean =
+                std::mem::replace(&mut self.mean, DVector::zeros(0)).resize_vertically(grown, 0.0);
+            for (a, (landmark, rows)) in initialised.iter().enumerate() {
+                let col = n + 2 * a;
+                self.mean.fixed_rows_mut::<2>(col).copy_from(landmark);
+                self.cov
+                    .view_mut((col, 0), (2, rows.ncols()))
+                    .copy_from(rows);
+                self.cov
+                    .view_mut((0, col), (rows.ncols(), 2))
+                    .copy_from(&rows.transpose());
+            }
+        }
+        for u in &new {
+            self.slots.insert(u.id, self.ids.len());
+            self.ids.push(u.id);
+        }
+
+        let stacked_dof = 2 * reobserved.len();
+        for u in &reobserved {
+            outcomes[u.index] = Some(Outcome::Updated);
+        }
+        for u in &new {
+            outcomes[u.index] = Some(Outcome::Initialised);
+        }
+        let observations = obs
+            .iter()
+            .zip(outcomes.iter().zip(&innovations))
+            .map(|(o, (outcome, innovation))| {
+                let outcome = outcome.unwrap_or(Outcome::Rejected(RejectReason::NoId));
+                let innovation = if outcome == Outcome::Updated {
+                    *innovation
+                } else {
+                    None
+                };
+                ObservationReport {
+                    id: o.id,
+                    slot: o.id.and_then(|id| self.slots.get(&id).copied()),
+                    outcome,
+                    innovation: innovation.map(|i| i.0),
+                    innovation_cov: innovation.map(|i| i.1),
+                    nis: innovation.map(|i| i.2),
+                }
+            })
+            .collect();
+        Ok(UpdateReport {
+            observations,
+            stacked_nis: if stacked_dof > 0 { stacked_nis } else { None },
+            stacked_dof,
+            rejected: outcomes
+                .iter()
+                .filter(|o| matches!(o, Some(Outcome::Rejected(_))))
+                .count(),
+            initialised: new.len(),
+        })
+    }
+}
+
+/// What the correction routines share.
+struct CorrectionContext<'a> {
+    obs: &'a [Observation],
+    lin: Linearisation<'a>,
+    step: u64,
+    form: CovarianceUpdate,
+}
+
+impl CorrectionContext<'_> {
+    /// Predicted measurement at the estimate, innovation and the Jacobian block at the linearisation point.
+    /// A landmark new in Prior mode has zero innovation by definition (its mean was just placed on `z`).
+    fn linearise(
+        &self,
+        mean: &DVector<Real>,
+        u: &Used,
+    ) -> Result<(Vector2<Real>, HBlock), FilterError> {
+        let z = &self.obs[u.index].z;
+        let col = u.column();
+        let pose = mean.fixed_rows::<3>(0).into_owned();
+        let landmark = mean.fixed_rows::<2>(col).into_owned();
+        let predicted = models::predict_measurement(z, &pose, &landmark);
+        let at = match self.lin {
+            Linearisation::Estimate => predicted,
+            Linearisation::Truth {
+                pose: true_pose,
+                landmark,
+            } => {
+                let truth = landmark(u.id).ok_or(FilterError::MissingTruth {
+                    step: self.step,
+                    landmark: u.id,
+                })?;
+                models::predict_measurement(z, &true_pose, &truth)
+            }
+        };
+        let innovation = if u.is_new {
+            Vector2::zeros()
+        } else {
+            models::innovation(z, &predicted.z)
+        };
+        let finite = predicted
+            .z
+            .iter()
+            .chain(at.dz_dpose.iter())
+            .chain(at.dz_dlandmark.iter())
+            .all(|v| v.is_finite());
+        if !finite {
+            return Err(FilterError::NonFinite {
+                step: self.step,
+                what: "measurement Jacobian",
+                landmark: Some(u.id),
+            });
+        }
+        Ok((
+            innovation,
+            HBlock {
+                dz_dpose: at.dz_dpose,
+                dz_dlandmark: at.dz_dlandmark,
+                col,
+            },
+        ))
+    }
+
+    /// Places a landmark that is new in Prior mode on its measurement, seen from the current estimate.
+    fn place_new(&self, mean: &mut DVector<Real>, u: &Used) -> Result<(), FilterError> {
+        let pose = mean.fixed_rows::<3>(0).into_owned();
+        let landmark = models::landmark_from_measurement(&self.obs[u.index].z, &pose).landmark;
+        if !landmark.iter().all(|v| v.is_finite()) {
+            return Err(FilterError::NonFinite {
+                step: self.step,
+                what: "new landmark",
+                landmark: Some(u.id),
+            });
+        }
+        mean.fixed_rows_mut::<2>(u.column()).copy_from(&landmark);
+        Ok(())
+    }
+
+    /// One observation after the other, each linearised at the state the previous ones left. Returns the sum of
+    /// the re-observations' NIS.
+    fn sequential(
+        &self,
+        prior: &PriorCov<'_>,
+        correction: &mut LowRank,
+        mean: &mut DVector<Real>,
+        used: &[Used],
+        innovations: &mut [Option<Innovation>],
+    ) -> Result<Option<Real>, FilterError> {
+        let mut total = 0.0;
+        for u in used {
+            if u.is_new {
+                self.place_new(mean, u)?;
+            }
+            let (nu, block) = self.linearise(mean, u)?;
+            let b = correction.sigma_ht(prior, &[block]); // B = Sigma H^T
+            let s = symmetrised(&(h_times(&[block], &b).fixed_view::<2, 2>(0, 0) + u.cov)); // S = H B + Q
+            let chol = Cholesky::new(s).ok_or(FilterError::NotPositiveDefinite {
+                step: self.step,
+                landmark: Some(u.id),
+            })?;
+            let k = chol.solve(&b.transpose()).transpose(); // K = B S^-1
+            *mean += &k * nu;
+            mean[2] = wrap_angle(mean[2]);
+            let nis = nu.dot(&chol.solve(&nu)); // nu^T S^-1 nu
+            correction.push(
+                self.form,
+                &k,
+                &b,
+                &DMatrix::from_column_slice(2, 2, s.as_slice()),
+            );
+            if !u.is_new {
+                total += nis;
+            }
+            innovations[u.index] = Some((nu, s, nis));
+        }
+        Ok(Some(total))
+    }
+
+    /// All observations stacked, linearised at the predicted state. Returns the stacked NIS of the
+    /// re-observations.
+    fn batch(
+        &self,
+        prior: &PriorCov<'_>,
+        correction: &mut LowRank,
+        mean: &mut DVector<Real>,
+        used: &[Used],
+        innovations: &mut [Option<Innovation>],
+    ) -> Result<Option<Real>, FilterError> {
+        if used.is_empty() {
+            return Ok(None);
+        }
+        for u in used.iter().filter(|u| u.is_new) {
+            self.place_new(mean, u)?;
+        }
+        let r = 2 * used.len();
+        let mut blocks = Vec::with_capacity(used.len());
+        let mut nu = DVector::zeros(r);
+        for (i, u) in used.iter().enumerate() {
+            let (nu_i, block) = self.linearise(mean, u)?;
+            nu.fixed_rows_mut::<2>(2 * i).copy_from(&nu_i);
+            blocks.push(block);
+        }
+        let b = correction.sigma_ht(prior, &blocks); // B = Sigma H^T
+        let mut s = h_times(&blocks, &b); // S = H B + Q
+        for (i, u) in used.iter().enumerate() {
+            let mut block = s.fixed_view_mut::<2, 2>(2 * i, 2 * i);
+            block += u.cov;
+        }
+        let s = s.symmetric_part();
+        let Some(chol) = Cholesky::new(s.clone()) else {
+            return Err(FilterError::NotPositiveDefinite {
+                step: self.step,
+                landmark: first_not_positive_definite(&s, used),
+            });
+        };
+        let k = chol.solve(&b.transpose()).transpose(); // K = B S^-1
+        *mean += &k * &nu;
+        mean[2] = wrap_angle(mean[2]);
+        correction.push(self.form, &k, &b, &s);
+
+        for (i, u) in used.iter().enumerate() {
+            let s_i = s.fixed_view::<2, 2>(2 * i, 2 * i).into_owned();
+            let nu_i = nu.fixed_rows::<2>(2 * i).into_owned();
+            let nis = Cholesky::new(s_i).map_or(Real::NAN, |c| nu_i.dot(&c.solve(&nu_i)));
+            innovations[u.index] = Some((nu_i, s_i, nis));
+        }
+        // Stacked NIS over the re-observations only: the marginal block of S on their rows.
+        let rows: Vec<usize> = used
+            .iter()
+            .enumerate()
+            .filter(|(_, u)| !u.is_new)
+            .flat_map(|(i, _)| [2 * i, 2 * i + 1])
+            .collect();
+        if rows.is_empty() {
+            return Ok(None);
+        }
+        let s_re = s.select_rows(&rows).select_columns(&rows);
+        let nu_re = nu.select_rows(&rows);
+        Ok(Cholesky::new(s_re).map(|c| nu_re.dot(&c.solve(&nu_re))))
+    }
+
+    /// Landmarks seen for the first time, from the corrected state: `m = g(pose, z)`,
+    /// `Sigma_mm = Gr Sigma_rr Gr^T + Gz Q Gz^T`, `Sigma_mx = Gr Sigma_rx` (including the landmarks added before
+    /// it in this step). Returns each landmark's mean and its rows of the grown covariance, up to and including
+    /// its own block.
+    fn initialise(
+        &self,
+        prior: &PriorCov<'_>,
+        correction: &LowRank,
+        mean: &DVector<Real>,
+        new: &[Used],
+    ) -> Result<Vec<NewLandmark>, FilterError> {
+        let pose = mean.fixed_rows::<3>(0).into_owned();
+        let mut robot_rows = correction.top_rows(prior, 3); // Sigma_r,x of the corrected state
+        let sigma_rr = symmetrised(&robot_rows.fixed_view::<3, 3>(0, 0).into_owned());
+        let mut out = Vec::with_capacity(new.len());
+        for u in new {
+            let z = &self.obs[u.index].z;
+            let placed = models::landmark_from_measurement(z, &pose);
+            let at = match self.lin {
+                Linearisation::Estimate => placed,
+                Linearisation::Truth {
+                    pose: true_pose,
+                    landmark,
+                } => {
+                    let truth = landmark(u.id).ok_or(FilterError::MissingTruth {
+                        step: self.step,
+                        landmark: u.id,
+                    })?;
+                    let true_z =
+                        z.with_vector(&models::predict_measurement(z, &true_pose, &truth).z);
+                    models::landmark_from_measurement(&true_z, &true_pose)
+                }
+            };
+            let (gr, gz) = (at.dm_dpose, at.dm_dz);
+            let width = robot_rows.ncols();
+            robot_rows = robot_rows.resize_horizontally(width + 2, 0.0);
+            robot_rows
+                .fixed_view_mut::<3, 2>(0, width)
+                .copy_from(&(sigma_rr * gr.transpose()));
+            let mut rows = gr * &robot_rows; // Sigma_m,x = Gr Sigma_r,x
+            let own =
+                symmetrised(&(rows.fixed_view::<2, 2>(0, width) + gz * u.cov * gz.transpose()));
+            rows.fixed_view_mut::<2, 2>(0, width).copy_from(&own);
+            if !(placed
+                .landmark
+                .iter()
+                .chain(rows.iter())
+                .all(|v| v.is_finite()))
+            {
+                return Err(FilterError::NonFinite {
+                    step: self.step,
+                    what: "new landmark",
+                    landmark: Some(u.id),
+                });
+            }
+            out.push((placed.landmark, rows));
+        }
+        Ok(out)
+    }
+}
+
+/// The observation whose leading principal block of `S` first fails to be positive definite.
+fn first_not_positive_definite(s: &DMatrix<Real>, used: &[Used]) -> Option<u64> {
+    used.iter()
+        .enumerate()
+        .find(|(i, _)| Cholesky::new(s.view((0, 0), (2 * i + 2, 2 * i + 2)).into_owned()).is_none())
+        .map(|(_, u)| u.id)
+}
+
+fn symmetrised<const D: usize>(m: &SMatrix<Real, D, D>) -> SMatrix<Real, D, D> {
+    (m + m.transpose()) * 0.5
+}
+
+/// `m` symmetrised when it is finite, symmetric (to rounding) and positive semi-definite.
+pub(crate) fn checked_covariance<const D: usize>(
+    m: &SMatrix<Real, D, D>,
+) -> Option<SMatrix<Real, D, D>> {
+    if !m.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    let scale = m.amax();
+    if (m - m.transpose()).amax() > 1e-9 * scale {
+        return None;
+    }
+    let sym = symmetrised(m);
+    let eigenvalues = DMatrix::from_column_slice(D, D, sym.as_slice()).symmetric_eigenvalues();
+    (eigenvalues.min() >= -1e-12 * scale).then_some(sym)
+}
+
+fn validated_observation(
+    o: &Observation,
+    id: u64,
+    step: u64,
+) -> Result<Matrix2<Real>, FilterError> {
+    if !o.z.vector().iter().all(|v| v.is_finite()) {
+        return Err(FilterError::NonFinite {
+            step,
+            what: "measurement",
+            landmark: Some(id),
+        });
+    }
+    checked_covariance(&o.cov).ok_or(FilterError::InvalidCovariance {
+        step,
+        what: "observation noise Q",
+        landmark: Some(id),
+    })
+}
+
+fn validate_config(config: &FilterConfig) -> Result<(), FilterError> {
+    let bad_alpha = |a: &[Real]| a.iter().any(|v| !(v.is_finite() && *v >= 0.0));
+    let what = match config.motion_noise {
+        MotionNoise::VelocityAlpha(a) if bad_alpha(&a) => Some("velocity noise alphas"),
+        MotionNoise::OdometryAlpha(a) if bad_alpha(&a) => Some("odometry noise alphas"),
+        MotionNoise::Additive(r) if checked_covariance(&r).is_none() => {
+            Some("additive motion noise R")
+        }
+        _ => None,
+    };
+    if let LandmarkInit::Prior { variance } = config.landmark_init
+        && !(variance.is_finite() && variance > 0.0)
+    {
+        return Err(FilterError::InvalidCovariance {
+            step: 0,
+            what: "landmark prior variance",
+            landmark: None,
+        });
+    }
+    match what {
+        Some(what) => Err(FilterError::InvalidCovariance {
+            step: 0,
+            what,
+            landmark: None,
+        }),
+        None => Ok(()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::Measurement;
+
+    #[test]
+    fn rejects_non_psd_initial_covariance() {
+        let config = FilterConfig::new(MotionNoise::Additive(Matrix3::zeros()));
+        let bad = Matrix3::from_diagonal(&Vector3::new(1.0, -1.0, 1.0));
+        assert!(matches!(
+            EkfSlam::new(Vector3::zeros(), bad, config),
+            Err(FilterError::InvalidCovariance {
+                what: "initial pose covariance",
+                ..
+            })
+        ));
+    }
+
+    #[test]
+    fn measurement_kinds_round_trip_through_vectors() {
+        let z = Measurement::RangeBearing {
+            range: 2.0,
+            bearing: 0.5,
+        };
+        assert_eq!(z.with_vector(&z.vector()), z);
+        let z = Measurement::Cartesian { x: -1.0, y: 3.0 };
+        assert_eq!(z.with_vector(&z.vector()), z);
+    }
+}

@@ -1,0 +1,52 @@
+//! What an update did with each observation.
+
+use crate::{Matrix2, Real, Vector2};
+
+/// Why an observation was not used.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RejectReason {
+    /// Clutter or an anonymous return while association is by known id.
+    NoId,
+    /// A second observation of the same landmark in one update; the first one is used.
+    DuplicateInStep,
+}
+
+/// What happened to one observation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Outcome {
+    /// A mapped landmark was re-observed and corrected the state.
+    Updated,
+    /// A landmark seen for the first time was added to the state.
+    Initialised,
+    Rejected(RejectReason),
+}
+
+/// The fate of one observation, in the order the observations were given.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObservationReport {
+    pub id: Option<u64>,
+    /// The landmark's slot (index into [`crate::EkfSlam::landmark_ids`]) when it is in the state.
+    pub slot: Option<usize>,
+    pub outcome: Outcome,
+    /// `nu = z - h(x)`, bearing wrapped; only for [`Outcome::Updated`].
+    pub innovation: Option<Vector2<Real>>,
+    /// `S = H Sigma H^T + Q` (in batch mode the observation's 2x2 block of the stacked `S`).
+    pub innovation_cov: Option<Matrix2<Real>>,
+    /// `nu^T S^-1 nu`, chi-square with 2 dof for a consistent filter.
+    pub nis: Option<Real>,
+}
+
+/// The result of one update.
+#[derive(Clone, Debug, PartialEq)]
+pub struct UpdateReport {
+    pub observations: Vec<ObservationReport>,
+    /// NIS of all re-observations of the step together (2k dof; in Sequential mode the sum of the sequential NIS
+    /// values, which is also chi^2 with 2k dof). None when k = 0.
+    pub stacked_nis: Option<Real>,
+    /// `2k`, the degrees of freedom of `stacked_nis`.
+    pub stacked_dof: usize,
+    /// Number of observations rejected.
+    pub rejected: usize,
+    /// Number of landmarks added to the state.
+    pub initialised: usize,
+}

@@ -1,0 +1,163 @@
+//! The efficient filter against the naive dense textbook oracle over random runs with landmarks appearing over
+//! time: mean and covariance agree to 1e-9 relative, in every combination of update mode, covariance form,
+//! landmark initialisation, motion model and measurement model; NIS values agree too.
+
+use ekfslam_ekf::oracle::DenseEkfSlam;
+use ekfslam_ekf::{
+    CovarianceUpdate, EkfSlam, FilterConfig, LandmarkInit, Matrix3, MotionNoise, Outcome,
+    UpdateMode, Vector3, wrap_angle,
+};
+
+use crate::util::{ControlKind, MeasurementKind, RandomRun, assert_close};
+
+const STEPS: usize = 200;
+const LANDMARKS: usize = 12;
+
+fn motion_noise(control: ControlKind, additive: bool) -> MotionNoise {
+    match (control, additive) {
+        (_, true) => MotionNoise::Additive(Matrix3::new(
+            0.01, 0.002, 0.0, 0.002, 0.02, 0.001, 0.0, 0.001, 0.004,
+        )),
+        (ControlKind::Velocity, false) => {
+            MotionNoise::VelocityAlpha([0.01, 0.002, 0.002, 0.01, 0.001, 0.001])
+        }
+        (ControlKind::Odometry, false) => MotionNoise::OdometryAlpha([0.02, 0.002, 0.02, 0.002]),
+    }
+}
+
+/// Runs filter and oracle side by side; `ideal` feeds both the truth for their Jacobians.
+fn agree(config: FilterConfig, run: &mut RandomRun, ideal: bool) {
+    let p0 = Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.001));
+    let mut filter = EkfSlam::new(Vector3::zeros(), p0, config).expect("valid config");
+    let mut oracle = DenseEkfSlam::new(Vector3::zeros(), p0, config);
+    let mut max_landmarks = 0;
+    for t in 0..STEPS {
+        let u = run.control();
+        if ideal {
+            filter
+                .predict_linearised_at(&u, &run.true_pose)
+                .expect("predict");
+            oracle
+                .predict(&u, Some(run.true_pose))
+                .expect("oracle predict");
+        } else {
+            filter.predict(&u).expect("predict");
+            oracle.predict(&u, None).expect("oracle predict");
+        }
+        let obs = run.observe();
+        let truth = |id| run.true_landmark(id);
+        let (report, oracle_nis) = if ideal {
+            (
+                filter
+                    .update_linearised_at(&obs, &run.true_pose, truth)
+                    .expect("update"),
+                oracle
+                    .update(&obs, Some((run.true_pose, &truth)))
+                    .expect("oracle update"),
+            )
+        } else {
+            (
+                filter.update(&obs).expect("update"),
+                oracle.update(&obs, None).expect("oracle update"),
+            )
+        };
+        let what = format!("{config:?} ideal={ideal} step {t}");
+        assert_eq!(filter.landmark_ids(), &oracle.ids[..], "{what}: slots");
+        let scale = oracle.cov.amax();
+        assert_close(
+            filter.cov(),
+            &oracle.cov,
+            1e-9,
+            scale,
+            &format!("{what}: covariance"),
+        );
+        let mut dmean = filter.mean() - &oracle.mean;
+        dmean[2] = wrap_angle(dmean[2]);
+        let mean_scale = oracle.mean.amax().max(1.0);
+        assert!(
+            dmean.amax() <= 1e-9 * mean_scale,
+            "{what}: mean differs by {:e}",
+            dmean.amax()
+        );
+        for (r, nis) in report.observations.iter().zip(&oracle_nis) {
+            assert_eq!(
+                r.nis.is_some(),
+                nis.is_some(),
+                "{what}: which observations have a NIS"
+            );
+            if let (Some(a), Some(b)) = (r.nis, nis) {
+                assert!((a - b).abs() <= 1e-7 * b.max(1.0), "{what}: NIS {a} vs {b}");
+            }
+            if r.outcome == Outcome::Updated {
+                assert!(r.innovation.is_some() && r.innovation_cov.is_some());
+            }
+        }
+        let exact_symmetry = filter.cov() == &filter.cov().transpose();
+        assert!(exact_symmetry, "{what}: covariance not exactly symmetric");
+        max_landmarks = max_landmarks.max(filter.landmark_ids().len());
+    }
+    assert!(
+        max_landmarks >= LANDMARKS / 2,
+        "the run should map many landmarks, mapped {max_landmarks}"
+    );
+}
+
+fn configs() -> Vec<FilterConfig> {
+    let mut out = Vec::new();
+    for update_mode in [UpdateMode::Sequential, UpdateMode::Batch] {
+        for covariance_update in [CovarianceUpdate::Standard, CovarianceUpdate::Joseph] {
+            for landmark_init in [
+                LandmarkInit::CrossCovariance,
+                LandmarkInit::Prior { variance: 1000.0 },
+            ] {
+                let mut config = FilterConfig::new(MotionNoise::Additive(Matrix3::zeros()));
+                config.update_mode = update_mode;
+                config.covariance_update = covariance_update;
+                config.landmark_init = landmark_init;
+                out.push(config);
+            }
+        }
+    }
+    out
+}
+
+fn check_all(measurement: MeasurementKind, ideal: bool) {
+    let mut seed = 100;
+    for base in configs() {
+        for (control, additive) in [
+            (ControlKind::Velocity, false),
+            (ControlKind::Odometry, false),
+            (ControlKind::Odometry, true),
+        ] {
+            {
+                seed += 1;
+                let config = FilterConfig {
+                    motion_noise: motion_noise(control, additive),
+                    ..base
+                };
+                let mut run = RandomRun::new(seed, LANDMARKS, measurement, control);
+                agree(config, &mut run, ideal);
+            }
+        }
+    }
+}
+
+#[test]
+fn agrees_with_the_dense_oracle_range_bearing() {
+    check_all(MeasurementKind::RangeBearing, false);
+}
+
+#[test]
+fn agrees_with_the_dense_oracle_cartesian() {
+    check_all(MeasurementKind::Cartesian, false);
+}
+
+#[test]
+fn agrees_with_the_dense_oracle_mixed_measurements() {
+    check_all(MeasurementKind::Mixed, false);
+}
+
+#[test]
+fn ideal_linearisation_agrees_with_the_dense_oracle() {
+    check_all(MeasurementKind::Mixed, true);
+}

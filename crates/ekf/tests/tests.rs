@@ -1,0 +1,10 @@
+//! The integration tests of ekfslam-ekf, one binary.
+
+mod closed_form;
+mod course_exact;
+mod jacobians;
+mod nees;
+mod oracle_agreement;
+mod properties;
+mod regressions;
+mod util;

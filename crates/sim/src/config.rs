@@ -16,8 +16,15 @@ pub struct Landmark {
 /// A static obstacle. Angles are in radians; a box's `half_extents` are along its own (rotated) axes.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Obstacle {
-    Box { center: [Real; 2], half_extents: [Real; 2], angle: Real },
-    Circle { center: [Real; 2], radius: Real },
+    Box {
+        center: [Real; 2],
+        half_extents: [Real; 2],
+        angle: Real,
+    },
+    Circle {
+        center: [Real; 2],
+        radius: Real,
+    },
 }
 
 /// Where the landmarks are. Generated layouts number their landmarks `0..count` in generation order.
@@ -29,13 +36,26 @@ pub enum LandmarkLayout {
     /// the `arena_min` corner, going counter-clockwise (first along +x).
     Boundary { count: usize, inset: Real },
     /// `count` landmarks evenly on a circle, the first at angle 0 (east of the centre), counter-clockwise.
-    Ring { center: [Real; 2], radius: Real, count: usize },
+    Ring {
+        center: [Real; 2],
+        radius: Real,
+        count: usize,
+    },
     /// An `nx` × `ny` lattice spanning `[min, max]` inclusive (a single row or column sits in the middle);
     /// ids run along x first.
-    Grid { min: [Real; 2], max: [Real; 2], nx: usize, ny: usize },
+    Grid {
+        min: [Real; 2],
+        max: [Real; 2],
+        nx: usize,
+        ny: usize,
+    },
     /// Uniform in the arena shrunk by `margin`, at least `min_spacing` apart and outside every obstacle, drawn
     /// from the landmark stream by rejection sampling; an error when they cannot all be placed.
-    Random { count: usize, min_spacing: Real, margin: Real },
+    Random {
+        count: usize,
+        min_spacing: Real,
+        margin: Real,
+    },
 }
 
 /// The static world: the arena `[arena_min, arena_max]` is closed by walls just outside it.
@@ -116,7 +136,11 @@ impl SimConfig {
     /// Checks every field on its own (ranges, signs, finiteness). Geometric checks come later, with the world.
     pub fn validate_fields(&self) -> Result<(), SimError> {
         if !(self.dt.is_finite() && self.dt > 0.0) {
-            return Err(invalid("dt", self.dt, "must be a positive number of seconds"));
+            return Err(invalid(
+                "dt",
+                self.dt,
+                "must be a positive number of seconds",
+            ));
         }
         self.world.validate_fields()?;
         self.robot.validate_fields()?;
@@ -137,13 +161,16 @@ impl WorldConfig {
         if !(x1 > x0 && y1 > y0) {
             return Err(SimError::InvalidValue {
                 field: "world.arena_max".into(),
-                reason: format!("({x1}, {y1}) must exceed world.arena_min ({x0}, {y0}) in both x and y"),
+                reason: format!(
+                    "({x1}, {y1}) must exceed world.arena_min ({x0}, {y0}) in both x and y"
+                ),
             });
         }
         for (i, obstacle) in self.obstacles.iter().enumerate() {
             obstacle.validate_fields(i)?;
         }
-        self.landmarks.validate_fields(self.arena_min, self.arena_max)
+        self.landmarks
+            .validate_fields(self.arena_min, self.arena_max)
     }
 }
 
@@ -151,7 +178,11 @@ impl Obstacle {
     fn validate_fields(&self, index: usize) -> Result<(), SimError> {
         let field = |name: &str| format!("world.obstacles[{index}].{name}");
         match self {
-            Obstacle::Box { center, half_extents, angle } => {
+            Obstacle::Box {
+                center,
+                half_extents,
+                angle,
+            } => {
                 check_point(&field("center"), *center)?;
                 if !half_extents.iter().all(|h| h.is_finite() && *h > 0.0) {
                     return Err(SimError::InvalidValue {
@@ -198,15 +229,25 @@ impl LandmarkLayout {
                     return Err(invalid(
                         "world.landmarks.inset",
                         *inset,
-                        &format!("must be >= 0 and less than half the arena's smaller side ({smaller_side})"),
+                        &format!(
+                            "must be >= 0 and less than half the arena's smaller side ({smaller_side})"
+                        ),
                     ));
                 }
             }
-            LandmarkLayout::Ring { center, radius, count } => {
+            LandmarkLayout::Ring {
+                center,
+                radius,
+                count,
+            } => {
                 check_count(*count)?;
                 check_point("world.landmarks.center", *center)?;
                 if !(radius.is_finite() && *radius > 0.0) {
-                    return Err(invalid("world.landmarks.radius", *radius, "must be positive"));
+                    return Err(invalid(
+                        "world.landmarks.radius",
+                        *radius,
+                        "must be positive",
+                    ));
                 }
             }
             LandmarkLayout::Grid { min, max, nx, ny } => {
@@ -216,21 +257,33 @@ impl LandmarkLayout {
                 if !(max[0] >= min[0] && max[1] >= min[1]) {
                     return Err(SimError::InvalidValue {
                         field: "world.landmarks.max".into(),
-                        reason: format!("{max:?} must be >= world.landmarks.min {min:?} in both x and y"),
+                        reason: format!(
+                            "{max:?} must be >= world.landmarks.min {min:?} in both x and y"
+                        ),
                     });
                 }
             }
-            LandmarkLayout::Random { count, min_spacing, margin } => {
+            LandmarkLayout::Random {
+                count,
+                min_spacing,
+                margin,
+            } => {
                 check_count(*count)?;
                 if !(min_spacing.is_finite() && *min_spacing >= 0.0) {
-                    return Err(invalid("world.landmarks.min_spacing", *min_spacing, "must be >= 0"));
+                    return Err(invalid(
+                        "world.landmarks.min_spacing",
+                        *min_spacing,
+                        "must be >= 0",
+                    ));
                 }
                 let smaller_side = (arena_max[0] - arena_min[0]).min(arena_max[1] - arena_min[1]);
                 if !(margin.is_finite() && *margin >= 0.0 && 2.0 * margin < smaller_side) {
                     return Err(invalid(
                         "world.landmarks.margin",
                         *margin,
-                        &format!("must be >= 0 and less than half the arena's smaller side ({smaller_side})"),
+                        &format!(
+                            "must be >= 0 and less than half the arena's smaller side ({smaller_side})"
+                        ),
                     ));
                 }
             }
@@ -252,11 +305,17 @@ impl RobotConfig {
             });
         }
         if !self.initial_cov.iter().flatten().all(|v| v.is_finite()) {
-            return Err(SimError::InitialCovNotPsd { reason: "it has a non-finite entry".into() });
+            return Err(SimError::InitialCovNotPsd {
+                reason: "it has a non-finite entry".into(),
+            });
         }
         for (i, alpha) in self.alphas.iter().enumerate() {
             if !(alpha.is_finite() && *alpha >= 0.0) {
-                return Err(invalid(&format!("robot.alphas[{i}] (alpha{})", i + 1), *alpha, "must be >= 0"));
+                return Err(invalid(
+                    &format!("robot.alphas[{i}] (alpha{})", i + 1),
+                    *alpha,
+                    "must be >= 0",
+                ));
             }
         }
         Ok(())
@@ -281,14 +340,22 @@ impl SensorConfig {
             ));
         }
         if !(self.fov > 0.0 && self.fov <= TAU) {
-            return Err(invalid("sensor.fov", self.fov, "must be in (0, 2*pi] radians"));
+            return Err(invalid(
+                "sensor.fov",
+                self.fov,
+                "must be in (0, 2*pi] radians",
+            ));
         }
         non_negative("sigma_range0", self.sigma_range0)?;
         non_negative("k_range", self.k_range)?;
         non_negative("sigma_bearing", self.sigma_bearing)?;
         non_negative("sigma_xy", self.sigma_xy)?;
         if !(0.0..=1.0).contains(&self.p_detect) {
-            return Err(invalid("sensor.p_detect", self.p_detect, "must be a probability in [0, 1]"));
+            return Err(invalid(
+                "sensor.p_detect",
+                self.p_detect,
+                "must be a probability in [0, 1]",
+            ));
         }
         if !(self.clutter_rate >= 0.0 && self.clutter_rate <= MAX_CLUTTER_RATE) {
             return Err(invalid(
@@ -298,24 +365,37 @@ impl SensorConfig {
             ));
         }
         if self.period == 0 {
-            return Err(SimError::InvalidValue { field: "sensor.period".into(), reason: "must be >= 1".into() });
+            return Err(SimError::InvalidValue {
+                field: "sensor.period".into(),
+                reason: "must be >= 1".into(),
+            });
         }
         Ok(())
     }
 }
 
 fn invalid(field: &str, value: Real, rule: &str) -> SimError {
-    SimError::InvalidValue { field: field.into(), reason: format!("{value} {rule}") }
+    SimError::InvalidValue {
+        field: field.into(),
+        reason: format!("{value} {rule}"),
+    }
 }
 
 fn check_point(field: &str, point: [Real; 2]) -> Result<(), SimError> {
     if point.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(SimError::InvalidValue { field: field.into(), reason: format!("{point:?} must be finite") })
+        Err(SimError::InvalidValue {
+            field: field.into(),
+            reason: format!("{point:?} must be finite"),
+        })
     }
 }
 
 fn check_count(count: usize) -> Result<(), SimError> {
-    if count == 0 { Err(SimError::NoLandmarks) } else { Ok(()) }
+    if count == 0 {
+        Err(SimError::NoLandmarks)
+    } else {
+        Ok(())
+    }
 }

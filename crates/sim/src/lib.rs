@@ -18,7 +18,8 @@ mod simulator;
 mod world;
 
 pub use config::{
-    Landmark, LandmarkLayout, MeasurementKind, Obstacle, RobotConfig, SensorConfig, SimConfig, WorldConfig,
+    Landmark, LandmarkLayout, MeasurementKind, Obstacle, RobotConfig, SensorConfig, SimConfig,
+    WorldConfig,
 };
 pub use error::{PoseSource, SimError};
 pub use motion::{arc_motion, motion_noise_variances};

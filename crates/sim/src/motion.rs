@@ -7,7 +7,11 @@ use crate::{Control, Pose2, Real, wrap_angle};
 /// deviations), as in table 5.3, where ε(b) is a zero-mean normal draw of variance b.
 pub fn motion_noise_variances(alphas: &[Real; 6], u: Control) -> [Real; 3] {
     let (v2, w2) = (u.v * u.v, u.omega * u.omega);
-    [alphas[0] * v2 + alphas[1] * w2, alphas[2] * v2 + alphas[3] * w2, alphas[4] * v2 + alphas[5] * w2]
+    [
+        alphas[0] * v2 + alphas[1] * w2,
+        alphas[2] * v2 + alphas[3] * w2,
+        alphas[4] * v2 + alphas[5] * w2,
+    ]
 }
 
 /// The pose after driving for `dt` at constant speed `v` and turn rate `omega` (no final rotation), heading
@@ -56,10 +60,18 @@ mod tests {
     #[test]
     fn arc_matches_the_textbook_formula() {
         let start = Pose2::new(1.0, -2.0, 2.5);
-        for &(v, w, dt) in &[(1.0, 0.5, 0.1), (0.3, -2.0, 0.5), (-0.7, 1.3, 1.0), (2.0, 0.01, 0.2)] {
+        for &(v, w, dt) in &[
+            (1.0, 0.5, 0.1),
+            (0.3, -2.0, 0.5),
+            (-0.7, 1.3, 1.0),
+            (2.0, 0.01, 0.2),
+        ] {
             let a = arc_motion(start, v, w, dt);
             let b = textbook_arc(start, v, w, dt);
-            assert!((a.x - b.x).abs() < 1e-12 && (a.y - b.y).abs() < 1e-12, "{a:?} vs {b:?}");
+            assert!(
+                (a.x - b.x).abs() < 1e-12 && (a.y - b.y).abs() < 1e-12,
+                "{a:?} vs {b:?}"
+            );
             assert!((a.theta - b.theta).abs() < 1e-12);
         }
     }
@@ -71,10 +83,17 @@ mod tests {
         assert!((straight.x - (0.5 + 0.2 * (-1.0f64).cos())).abs() < 1e-15);
         assert!((straight.y - (0.25 + 0.2 * (-1.0f64).sin())).abs() < 1e-15);
         assert_eq!(straight.theta, -1.0);
-        // Either side of the series threshold the two branches agree.
-        let below = arc_motion(start, 2.0, 1.999e-3, 0.1);
-        let above = arc_motion(start, 2.0, 2.001e-3, 0.1);
-        assert!((below.x - above.x).abs() < 1e-9 && (below.y - above.y).abs() < 1e-9);
+        // Either side of the series threshold (|ω dt / 2| = 1e-4) both branches match the textbook arc.
+        for w in [1.999e-3, 2.001e-3] {
+            let (a, b) = (
+                arc_motion(start, 2.0, w, 0.1),
+                textbook_arc(start, 2.0, w, 0.1),
+            );
+            assert!(
+                (a.x - b.x).abs() < 1e-12 && (a.y - b.y).abs() < 1e-12,
+                "{a:?} vs {b:?}"
+            );
+        }
         let tiny = arc_motion(start, 2.0, 1e-12, 0.1);
         assert!(tiny.x.is_finite() && (tiny.x - straight.x).abs() < 1e-12);
     }

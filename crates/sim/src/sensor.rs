@@ -60,16 +60,26 @@ struct Draws {
 impl SensorStreams {
     fn draws(&mut self, noise_free: bool) -> Draws {
         if noise_free {
-            return Draws { detect: 0.0, noise: [0.0; 2] };
+            return Draws {
+                detect: 0.0,
+                noise: [0.0; 2],
+            };
         }
         let detect = self.sensor.random::<Real>();
-        let noise = [StandardNormal.sample(&mut self.sensor), StandardNormal.sample(&mut self.sensor)];
+        let noise = [
+            StandardNormal.sample(&mut self.sensor),
+            StandardNormal.sample(&mut self.sensor),
+        ];
         Draws { detect, noise }
     }
 }
 
 /// The true range and bearing of `point` seen from `pose`, if the sensor's range and field of view admit it.
-pub(crate) fn in_field_of_view(config: &SensorConfig, pose: Pose2, point: [Real; 2]) -> Option<(Real, Real)> {
+pub(crate) fn in_field_of_view(
+    config: &SensorConfig,
+    pose: Pose2,
+    point: [Real; 2],
+) -> Option<(Real, Real)> {
     let (dx, dy) = (point[0] - pose.x, point[1] - pose.y);
     let range = dx.hypot(dy);
     let bearing = wrap_angle(dy.atan2(dx) - pose.theta);
@@ -89,7 +99,9 @@ pub(crate) fn scan(
     let mut seen: Vec<(Detection, DetectionSource)> = Vec::new();
     for landmark in landmarks {
         let draws = streams.draws(noise_free);
-        let Some((range, bearing)) = in_field_of_view(config, pose, landmark.position) else { continue };
+        let Some((range, bearing)) = in_field_of_view(config, pose, landmark.position) else {
+            continue;
+        };
         let detected = noise_free || draws.detect < config.p_detect;
         if !detected || !world.line_of_sight([pose.x, pose.y], landmark.position) {
             continue;
@@ -105,12 +117,22 @@ pub(crate) fn scan(
         seen.shuffle(&mut streams.order);
     }
     let (detections, sources) = seen.into_iter().unzip();
-    Scan { detections, sources }
+    Scan {
+        detections,
+        sources,
+    }
 }
 
 /// The noisy measurement of a landmark at `point`, true `range` and `bearing`, with standard-normal draws
 /// `noise`.
-fn measure(config: &SensorConfig, pose: Pose2, point: [Real; 2], range: Real, bearing: Real, noise: [Real; 2]) -> Measurement {
+fn measure(
+    config: &SensorConfig,
+    pose: Pose2,
+    point: [Real; 2],
+    range: Real,
+    bearing: Real,
+    noise: [Real; 2],
+) -> Measurement {
     match config.kind {
         MeasurementKind::RangeBearing => {
             let sigma_range = config.sigma_range0 + config.k_range * range;
@@ -133,15 +155,24 @@ fn measure(config: &SensorConfig, pose: Pose2, point: [Real; 2], range: Real, be
 
 /// Appends a Poisson(clutter_rate) number of false detections, uniform in bearing over the field of view and
 /// in range over `[min_range, max_range]`.
-fn add_clutter(config: &SensorConfig, rng: &mut ChaCha12Rng, seen: &mut Vec<(Detection, DetectionSource)>) {
-    let Ok(poisson) = Poisson::new(config.clutter_rate) else { return };
+fn add_clutter(
+    config: &SensorConfig,
+    rng: &mut ChaCha12Rng,
+    seen: &mut Vec<(Detection, DetectionSource)>,
+) {
+    let Ok(poisson) = Poisson::new(config.clutter_rate) else {
+        return;
+    };
     let count: Real = poisson.sample(rng);
     for _ in 0..count as usize {
         let range = config.min_range + (config.max_range - config.min_range) * rng.random::<Real>();
         let bearing = wrap_angle(config.fov * (rng.random::<Real>() - 0.5));
         let z = match config.kind {
             MeasurementKind::RangeBearing => Measurement::RangeBearing { range, bearing },
-            MeasurementKind::Cartesian => Measurement::Cartesian { x: range * bearing.cos(), y: range * bearing.sin() },
+            MeasurementKind::Cartesian => Measurement::Cartesian {
+                x: range * bearing.cos(),
+                y: range * bearing.sin(),
+            },
         };
         seen.push((Detection { id: None, z }, DetectionSource::Clutter));
     }

@@ -43,16 +43,24 @@ impl Simulator {
         let mu0 = config.robot.initial_pose;
         let world = World::new(&config.world, config.robot.radius, mu0);
         world.check_start(mu0, PoseSource::Configured)?;
-        let mut landmarks = landmarks::generate(&config.world, &world, &mut RngStream::Landmarks.rng(seed))?;
+        let mut landmarks =
+            landmarks::generate(&config.world, &world, &mut RngStream::Landmarks.rng(seed))?;
         landmarks.sort_by_key(|l| l.id);
 
         let start_sqrt = covariance_sqrt(&config.robot.initial_cov)?;
-        let mut pose = Pose2 { theta: wrap_angle(mu0.theta), ..mu0 };
+        let mut pose = Pose2 {
+            theta: wrap_angle(mu0.theta),
+            ..mu0
+        };
         if let Some(l) = start_sqrt.filter(|_| !config.noise_free) {
             let mut rng = RngStream::InitialPose.rng(seed);
             let e = Vector3::from_fn(|_, _| StandardNormal.sample(&mut rng));
             let d = l * e;
-            pose = Pose2 { x: mu0.x + d[0], y: mu0.y + d[1], theta: wrap_angle(mu0.theta + d[2]) };
+            pose = Pose2 {
+                x: mu0.x + d[0],
+                y: mu0.y + d[1],
+                theta: wrap_angle(mu0.theta + d[2]),
+            };
             world.check_start(pose, PoseSource::Drawn)?;
         }
         let mut world = world;
@@ -114,26 +122,45 @@ impl Simulator {
     /// (ω̂ + γ̂)·dt — in full even after a bump, since a disc turns freely against a wall. Non-finite command
     /// components are taken as 0.
     pub fn step(&mut self, u: Control) -> StepResult {
-        let u = Control { v: finite_or_zero(u.v), omega: finite_or_zero(u.omega) };
+        let u = Control {
+            v: finite_or_zero(u.v),
+            omega: finite_or_zero(u.omega),
+        };
         let dt = self.config.dt;
         let (applied, gamma) = self.perturb(u);
         let start = self.pose;
         let end = arc_motion(start, applied.v, applied.omega, dt);
         let sweep = self.world.sweep(start, applied.omega * dt, |s| {
-            if s >= 1.0 { end.position() } else { arc_motion(start, applied.v, applied.omega, s * dt).position() }
+            if s >= 1.0 {
+                end.position()
+            } else {
+                arc_motion(start, applied.v, applied.omega, s * dt).position()
+            }
         });
         let [x, y] = sweep.position;
-        self.pose = Pose2 { x, y, theta: wrap_angle(start.theta + (applied.omega + gamma) * dt) };
+        self.pose = Pose2 {
+            x,
+            y,
+            theta: wrap_angle(start.theta + (applied.omega + gamma) * dt),
+        };
         self.world.set_robot_pose(self.pose);
         self.step_index += 1;
-        StepResult { pose: self.pose, applied, gamma, bumped: sweep.bumped }
+        StepResult {
+            pose: self.pose,
+            applied,
+            gamma,
+            bumped: sweep.bumped,
+        }
     }
 
     /// A scan from the current true pose, or `None` when this step is not a scan step
     /// (`step_index % period != 0`; step 0, before any motion, is one). Each call draws fresh noise: call it
     /// once per step, after [`Self::step`].
     pub fn scan(&mut self) -> Option<Scan> {
-        if self.step_index % u64::from(self.config.sensor.period) != 0 {
+        if !self
+            .step_index
+            .is_multiple_of(u64::from(self.config.sensor.period))
+        {
             return None;
         }
         Some(sensor::scan(
@@ -180,13 +207,20 @@ fn covariance_sqrt(cov: &[[Real; 3]; 3]) -> Result<Option<Matrix3<Real>>, SimErr
         return Ok(None);
     }
     if (m - m.transpose()).amax() > 1e-12 * scale {
-        return Err(SimError::InitialCovNotPsd { reason: format!("it is not symmetric: {cov:?}") });
+        return Err(SimError::InitialCovNotPsd {
+            reason: format!("it is not symmetric: {cov:?}"),
+        });
     }
-    let eigen = SymmetricEigen::try_new(m, Real::EPSILON, 1000)
-        .ok_or_else(|| SimError::InitialCovNotPsd { reason: "its eigendecomposition did not converge".into() })?;
+    let eigen = SymmetricEigen::try_new(m, Real::EPSILON, 1000).ok_or_else(|| {
+        SimError::InitialCovNotPsd {
+            reason: "its eigendecomposition did not converge".into(),
+        }
+    })?;
     let tolerance = 1e-12 * eigen.eigenvalues.amax();
     if let Some(lambda) = eigen.eigenvalues.iter().find(|&&l| l < -tolerance) {
-        return Err(SimError::InitialCovNotPsd { reason: format!("it has the negative eigenvalue {lambda}") });
+        return Err(SimError::InitialCovNotPsd {
+            reason: format!("it has the negative eigenvalue {lambda}"),
+        });
     }
     let root = eigen.eigenvalues.map(|l| l.max(0.0).sqrt());
     Ok(Some(eigen.eigenvectors * Matrix3::from_diagonal(&root)))
@@ -212,8 +246,14 @@ mod tests {
     #[test]
     fn covariance_sqrt_rejects_indefinite_and_asymmetric_matrices() {
         let indefinite = [[1.0, 2.0, 0.0], [2.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-        assert!(matches!(covariance_sqrt(&indefinite), Err(SimError::InitialCovNotPsd { .. })));
+        assert!(matches!(
+            covariance_sqrt(&indefinite),
+            Err(SimError::InitialCovNotPsd { .. })
+        ));
         let asymmetric = [[1.0, 0.5, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-        assert!(matches!(covariance_sqrt(&asymmetric), Err(SimError::InitialCovNotPsd { .. })));
+        assert!(matches!(
+            covariance_sqrt(&asymmetric),
+            Err(SimError::InitialCovNotPsd { .. })
+        ));
     }
 }

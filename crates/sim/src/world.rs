@@ -18,6 +18,9 @@ use rapier2d_f64::prelude::{
 /// clear of contact, so motion along or away from a wall is never blocked.
 pub(crate) const CONTACT_SKIN: Real = 1e-6;
 
+/// How far the robot disc may overlap a wall or obstacle through rounding, metres.
+pub(crate) const PENETRATION_TOLERANCE: Real = 1e-9;
+
 /// A ray hit this close to the landmark (metres) is the landmark's own surface (a tag on a wall), not an
 /// occluder.
 const LANDMARK_SURFACE_EPS: Real = 1e-6;
@@ -66,11 +69,19 @@ impl World {
         for wall in wall_builders(config.arena_min, config.arena_max) {
             add_static(&mut colliders, wall);
         }
-        let obstacles = config.obstacles.iter().map(|o| add_static(&mut colliders, obstacle_builder(o))).collect();
+        let obstacles = config
+            .obstacles
+            .iter()
+            .map(|o| add_static(&mut colliders, obstacle_builder(o)))
+            .collect();
 
-        let robot_body = bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(to_rapier(start)));
-        let robot_collider =
-            colliders.insert_with_parent(ColliderBuilder::ball(robot_radius), robot_body, &mut bodies);
+        let robot_body =
+            bodies.insert(RigidBodyBuilder::kinematic_position_based().pose(to_rapier(start)));
+        let robot_collider = colliders.insert_with_parent(
+            ColliderBuilder::ball(robot_radius),
+            robot_body,
+            &mut bodies,
+        );
         let mut world = Self {
             arena_min: config.arena_min,
             arena_max: config.arena_max,
@@ -101,7 +112,11 @@ impl World {
     /// The robot pose as rapier holds it.
     pub fn robot_pose(&self) -> Option<Pose2> {
         let pose = self.bodies.get(self.robot_body)?.position();
-        Some(Pose2::new(pose.translation.x, pose.translation.y, pose.rotation.angle()))
+        Some(Pose2::new(
+            pose.translation.x,
+            pose.translation.y,
+            pose.rotation.angle(),
+        ))
     }
 
     /// Checks that the robot disc at `pose` lies inside the arena and clear of every obstacle.
@@ -113,17 +128,35 @@ impl World {
             && y - r >= self.arena_min[1]
             && y + r <= self.arena_max[1];
         if !fits {
-            return Err(SimError::StartOutsideArena { which, x, y, radius: r });
+            return Err(SimError::StartOutsideArena {
+                which,
+                x,
+                y,
+                radius: r,
+            });
         }
         let centre = Vector::new(x, y);
         for (obstacle, handle) in self.obstacles.iter().enumerate() {
-            let Some(collider) = self.colliders.get(*handle) else { continue };
+            let Some(collider) = self.colliders.get(*handle) else {
+                continue;
+            };
             let shape = collider.shape();
             if shape.contains_point(collider.position(), centre) {
-                return Err(SimError::StartInsideObstacle { which, x, y, obstacle });
+                return Err(SimError::StartInsideObstacle {
+                    which,
+                    x,
+                    y,
+                    obstacle,
+                });
             }
             if shape.distance_to_point(collider.position(), centre, true) < r {
-                return Err(SimError::StartOverlapsObstacle { which, x, y, radius: r, obstacle });
+                return Err(SimError::StartOverlapsObstacle {
+                    which,
+                    x,
+                    y,
+                    radius: r,
+                    obstacle,
+                });
             }
         }
         Ok(())
@@ -133,9 +166,9 @@ impl World {
     pub fn obstacle_containing(&self, point: [Real; 2]) -> Option<usize> {
         let p = Vector::new(point[0], point[1]);
         self.obstacles.iter().position(|handle| {
+            // Without `solid`, the distance is negative inside.
             self.colliders.get(*handle).is_some_and(|c| {
-                let projection = c.shape().project_point(c.position(), p, false);
-                projection.is_inside && (projection.point - p).length() > INSIDE_DEPTH_EPS
+                c.shape().distance_to_point(c.position(), p, false) < -INSIDE_DEPTH_EPS
             })
         })
     }
@@ -153,7 +186,12 @@ impl World {
                 return Err(SimError::LandmarkOutsideArena { id: l.id, x, y });
             }
             if let Some(obstacle) = self.obstacle_containing(l.position) {
-                return Err(SimError::LandmarkInsideObstacle { id: l.id, x, y, obstacle });
+                return Err(SimError::LandmarkInsideObstacle {
+                    id: l.id,
+                    x,
+                    y,
+                    obstacle,
+                });
             }
         }
         Ok(())
@@ -175,12 +213,16 @@ impl World {
     /// Sweeps the robot disc along the arc from `start` (the positions `path(s)` for s in [0, 1], with
     /// `path(1)` the arc's end) and returns where it stops: the end of the arc, or just short of the first
     /// contact. The arc is cast as chords, each turning at most `MAX_CHORD_TURN`.
+    ///
+    /// Each chord is a rapier shape cast; the robot backs off `CONTACT_SKIN` along the chord from the contact.
+    /// As a safety net against a missed contact, a chord end that would leave the disc overlapping anything by
+    /// more than `PENETRATION_TOLERANCE` is refused and the robot stays at the chord's start.
     pub fn sweep(&self, start: Pose2, turn: Real, path: impl Fn(Real) -> [Real; 2]) -> Sweep {
         let chords = ((turn.abs() / MAX_CHORD_TURN).ceil() as usize).clamp(1, 64);
         let query = self.query();
         let options = ShapeCastOptions {
             max_time_of_impact: 1.0,
-            target_distance: CONTACT_SKIN,
+            target_distance: 0.0,
             stop_at_penetration: false,
             compute_impact_geometry_on_penetration: false,
         };
@@ -188,16 +230,48 @@ impl World {
         for i in 1..=chords {
             let to = path(i as Real / chords as Real);
             let motion = Vector::new(to[0] - from[0], to[1] - from[1]);
-            if motion.length_squared() > 0.0 {
-                let origin = Pose::translation(from[0], from[1]);
-                if let Some((_, hit)) = query.cast_shape(&origin, motion, &self.robot_shape, options) {
-                    let t = hit.time_of_impact.clamp(0.0, 1.0);
-                    return Sweep { position: [from[0] + t * motion.x, from[1] + t * motion.y], bumped: true };
+            let length = motion.length();
+            if length == 0.0 {
+                continue;
+            }
+            let origin = Pose::translation(from[0], from[1]);
+            let hit = query.cast_shape(&origin, motion, &self.robot_shape, options);
+            let (end, bumped) = match hit {
+                Some((_, hit)) => {
+                    let t = (hit.time_of_impact - CONTACT_SKIN / length).clamp(0.0, 1.0);
+                    ([from[0] + t * motion.x, from[1] + t * motion.y], true)
                 }
+                None => (to, false),
+            };
+            if !self.is_clear(&query, end) {
+                return Sweep {
+                    position: from,
+                    bumped: true,
+                };
+            }
+            if bumped {
+                return Sweep {
+                    position: end,
+                    bumped,
+                };
             }
             from = to;
         }
-        Sweep { position: from, bumped: false }
+        Sweep {
+            position: from,
+            bumped: false,
+        }
+    }
+
+    /// Whether the robot disc centred at `centre` overlaps nothing by more than `PENETRATION_TOLERANCE`.
+    fn is_clear(&self, query: &QueryPipeline<'_>, centre: [Real; 2]) -> bool {
+        let reach = self.robot_shape.radius - PENETRATION_TOLERANCE;
+        query
+            .project_point(Vector::new(centre[0], centre[1]), reach, true)
+            .is_none_or(|(_, projection)| {
+                (projection.point - Vector::new(centre[0], centre[1])).length() >= reach
+                    && !projection.is_inside
+            })
     }
 
     fn query(&self) -> QueryPipeline<'_> {
@@ -222,7 +296,9 @@ fn wall_builders(min: [Real; 2], max: [Real; 2]) -> [ColliderBuilder; 4] {
     let centre = [0.5 * (min[0] + max[0]), 0.5 * (min[1] + max[1])];
     let half_x = 0.5 * size[0] + t;
     let half_y = 0.5 * size[1] + t;
-    let wall = |cx: Real, cy: Real, hx: Real, hy: Real| ColliderBuilder::cuboid(hx, hy).translation(Vector::new(cx, cy));
+    let wall = |cx: Real, cy: Real, hx: Real, hy: Real| {
+        ColliderBuilder::cuboid(hx, hy).translation(Vector::new(cx, cy))
+    };
     [
         wall(min[0] - 0.5 * t, centre[1], 0.5 * t, half_y),
         wall(max[0] + 0.5 * t, centre[1], 0.5 * t, half_y),
@@ -233,7 +309,11 @@ fn wall_builders(min: [Real; 2], max: [Real; 2]) -> [ColliderBuilder; 4] {
 
 fn obstacle_builder(obstacle: &Obstacle) -> ColliderBuilder {
     match obstacle {
-        Obstacle::Box { center, half_extents, angle } => ColliderBuilder::cuboid(half_extents[0], half_extents[1])
+        Obstacle::Box {
+            center,
+            half_extents,
+            angle,
+        } => ColliderBuilder::cuboid(half_extents[0], half_extents[1])
             .translation(Vector::new(center[0], center[1]))
             .rotation(*angle),
         Obstacle::Circle { center, radius } => {

@@ -22,7 +22,12 @@ pub struct Controller {
 impl Controller {
     /// Compiles `plan` from the `start` pose (squares and octagons are laid out from it).
     pub fn new(plan: &Plan, start: Pose2, limits: Limits) -> Result<Self, PlanError> {
-        Ok(Self { legs: compile(plan, start, &limits)?, current: 0, elapsed: 0.0, limits })
+        Ok(Self {
+            legs: compile(plan, start, &limits)?,
+            current: 0,
+            elapsed: 0.0,
+            limits,
+        })
     }
 
     /// (v, ω) for the next `dt`, from the pose the caller supplies (estimate or truth); `None` when the plan
@@ -48,7 +53,8 @@ impl Controller {
                 }
                 Leg::Drive { v, omega, duration } => {
                     let left = duration - self.elapsed;
-                    if left > 0.0 {
+                    // The sum of many dt falls short of the duration by rounding; such a sliver is no step.
+                    if left > 1e-9 * dt {
                         let share = (left / dt).min(1.0);
                         self.elapsed += dt;
                         return Some(Control::new(v * share, omega * share));
@@ -78,7 +84,11 @@ impl Controller {
         if error.abs() > ROTATE_IN_PLACE_ABOVE {
             return Control::new(0.0, omega);
         }
-        let wanted = if stop { APPROACH_GAIN * distance } else { Real::INFINITY };
+        let wanted = if stop {
+            APPROACH_GAIN * distance
+        } else {
+            Real::INFINITY
+        };
         let v = self.limits.v_max.min(wanted).min(distance / dt) * error.cos();
         Control::new(v, omega)
     }

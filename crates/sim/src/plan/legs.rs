@@ -13,13 +13,22 @@ pub(crate) enum Leg {
     /// Drive to `goal`, closed loop. With `stop` the robot slows down to arrive; without it passes through.
     GoTo { goal: [Real; 2], stop: bool },
     /// Hold (v, ω) for `duration` seconds, open loop.
-    Drive { v: Real, omega: Real, duration: Real },
+    Drive {
+        v: Real,
+        omega: Real,
+        duration: Real,
+    },
 }
 
 pub(crate) fn compile(plan: &Plan, start: Pose2, limits: &Limits) -> Result<Vec<Leg>, PlanError> {
     check_limits(limits)?;
     match plan {
-        Plan::Square { side, laps, corners, counter_clockwise } => {
+        Plan::Square {
+            side,
+            laps,
+            corners,
+            counter_clockwise,
+        } => {
             check_positive("plan.side", *side)?;
             check_laps(*laps)?;
             let vertices = polygon(start, *side, FRAC_PI_2, 4, *laps, *counter_clockwise);
@@ -37,21 +46,47 @@ pub(crate) fn compile(plan: &Plan, start: Pose2, limits: &Limits) -> Result<Vec<
                 }
             }
         }
-        Plan::Octagon { side, laps, counter_clockwise } => {
+        Plan::Octagon {
+            side,
+            laps,
+            counter_clockwise,
+        } => {
             check_positive("plan.side", *side)?;
             check_laps(*laps)?;
-            Ok(stop_at_every_vertex(&polygon(start, *side, FRAC_PI_4, 8, *laps, *counter_clockwise)))
+            Ok(stop_at_every_vertex(&polygon(
+                start,
+                *side,
+                FRAC_PI_4,
+                8,
+                *laps,
+                *counter_clockwise,
+            )))
         }
-        Plan::Circle { v, omega, duration } => {
-            Ok(vec![drive(&Segment { v: *v, omega: *omega, duration: *duration }, "plan", limits)?])
-        }
+        Plan::Circle { v, omega, duration } => Ok(vec![drive(
+            &Segment {
+                v: *v,
+                omega: *omega,
+                duration: *duration,
+            },
+            "plan",
+            limits,
+        )?]),
         Plan::Waypoints { points, laps } => {
             check_laps(*laps)?;
             if points.is_empty() {
-                return Err(PlanError::invalid("plan.points", "needs at least one point"));
+                return Err(PlanError::invalid(
+                    "plan.points",
+                    "needs at least one point",
+                ));
             }
-            if let Some(i) = points.iter().position(|p| !(p[0].is_finite() && p[1].is_finite())) {
-                return Err(PlanError::invalid(&format!("plan.points[{i}]"), "must be finite"));
+            if let Some(i) = points
+                .iter()
+                .position(|p| !(p[0].is_finite() && p[1].is_finite()))
+            {
+                return Err(PlanError::invalid(
+                    &format!("plan.points[{i}]"),
+                    "must be finite",
+                ));
             }
             let route: Vec<[Real; 2]> = std::iter::once(start.position())
                 .chain((0..*laps).flat_map(|_| points.iter().copied()))
@@ -68,7 +103,14 @@ pub(crate) fn compile(plan: &Plan, start: Pose2, limits: &Limits) -> Result<Vec<
 
 /// The vertices of a regular polygon walked `laps` times: the start point, then one vertex per side, each
 /// side turning `turn` from the previous one (left when counter-clockwise), the first along the start heading.
-fn polygon(start: Pose2, side: Real, turn: Real, sides: u32, laps: u32, ccw: bool) -> Vec<[Real; 2]> {
+fn polygon(
+    start: Pose2,
+    side: Real,
+    turn: Real,
+    sides: u32,
+    laps: u32,
+    ccw: bool,
+) -> Vec<[Real; 2]> {
     let turn = if ccw { turn } else { -turn };
     let mut vertices = vec![start.position()];
     let mut heading = start.theta;
@@ -90,7 +132,10 @@ fn polygon(start: Pose2, side: Real, turn: Real, sides: u32, laps: u32, ccw: boo
 }
 
 fn stop_at_every_vertex(vertices: &[[Real; 2]]) -> Vec<Leg> {
-    vertices[1..].iter().map(|&goal| Leg::GoTo { goal, stop: true }).collect()
+    vertices[1..]
+        .iter()
+        .map(|&goal| Leg::GoTo { goal, stop: true })
+        .collect()
 }
 
 /// Legs along a route (its first point is the start): stop where the route turns by more than the
@@ -105,7 +150,10 @@ fn waypoint_legs(route: &[[Real; 2]], start_heading: Real) -> Vec<Leg> {
             Some(outgoing) => wrap_angle(outgoing - incoming).abs() > ROTATE_IN_PLACE_ABOVE,
             None => i + 1 == route.len(),
         };
-        legs.push(Leg::GoTo { goal: route[i], stop });
+        legs.push(Leg::GoTo {
+            goal: route[i],
+            stop,
+        });
     }
     legs
 }
@@ -116,21 +164,36 @@ fn rounded(vertices: &[[Real; 2]], radius: Real, limits: &Limits) -> Vec<Leg> {
     let mut legs = Vec::new();
     let speed = limits.v_max.min(limits.omega_max * radius);
     for i in 1..vertices.len() - 1 {
-        let (Some(a), Some(b)) = (direction(vertices[i - 1], vertices[i]), direction(vertices[i], vertices[i + 1]))
-        else {
+        let (Some(a), Some(b)) = (
+            direction(vertices[i - 1], vertices[i]),
+            direction(vertices[i], vertices[i + 1]),
+        ) else {
             continue;
         };
         let turn = wrap_angle(b - a);
         let tangent = radius * (0.5 * turn.abs()).tan();
-        let entry = [vertices[i][0] - tangent * a.cos(), vertices[i][1] - tangent * a.sin()];
-        legs.push(Leg::GoTo { goal: entry, stop: false });
+        let entry = [
+            vertices[i][0] - tangent * a.cos(),
+            vertices[i][1] - tangent * a.sin(),
+        ];
+        legs.push(Leg::GoTo {
+            goal: entry,
+            stop: false,
+        });
         let length = radius * turn.abs();
         if length > 0.0 {
-            legs.push(Leg::Drive { v: speed, omega: turn.signum() * speed / radius, duration: length / speed });
+            legs.push(Leg::Drive {
+                v: speed,
+                omega: turn.signum() * speed / radius,
+                duration: length / speed,
+            });
         }
     }
     if let Some(&last) = vertices.last() {
-        legs.push(Leg::GoTo { goal: last, stop: true });
+        legs.push(Leg::GoTo {
+            goal: last,
+            stop: true,
+        });
     }
     legs
 }
@@ -144,7 +207,10 @@ fn drive(segment: &Segment, field: &str, limits: &Limits) -> Result<Leg, PlanErr
     let Segment { v, omega, duration } = *segment;
     let slack = 1.0 + 1e-12;
     if !(v.is_finite() && v.abs() <= limits.v_max * slack) {
-        return Err(PlanError::invalid(&format!("{field}.v"), format!("{v} exceeds limits.v_max ({})", limits.v_max)));
+        return Err(PlanError::invalid(
+            &format!("{field}.v"),
+            format!("{v} exceeds limits.v_max ({})", limits.v_max),
+        ));
     }
     if !(omega.is_finite() && omega.abs() <= limits.omega_max * slack) {
         return Err(PlanError::invalid(
@@ -153,7 +219,10 @@ fn drive(segment: &Segment, field: &str, limits: &Limits) -> Result<Leg, PlanErr
         ));
     }
     if !(duration.is_finite() && duration >= 0.0) {
-        return Err(PlanError::invalid(&format!("{field}.duration"), format!("{duration} must be >= 0 seconds")));
+        return Err(PlanError::invalid(
+            &format!("{field}.duration"),
+            format!("{duration} must be >= 0 seconds"),
+        ));
     }
     Ok(Leg::Drive { v, omega, duration })
 }
@@ -168,12 +237,19 @@ fn check_positive(field: &str, value: Real) -> Result<(), PlanError> {
     if value.is_finite() && value > 0.0 {
         Ok(())
     } else {
-        Err(PlanError::invalid(field, format!("{value} must be positive")))
+        Err(PlanError::invalid(
+            field,
+            format!("{value} must be positive"),
+        ))
     }
 }
 
 fn check_laps(laps: u32) -> Result<(), PlanError> {
-    if laps == 0 { Err(PlanError::invalid("plan.laps", "must be >= 1")) } else { Ok(()) }
+    if laps == 0 {
+        Err(PlanError::invalid("plan.laps", "must be >= 1"))
+    } else {
+        Ok(())
+    }
 }
 
 #[cfg(test)]
@@ -187,10 +263,16 @@ mod tests {
         assert_eq!(v.len(), 9);
         let expected = [[1.0, 2.0], [1.0, 2.5], [0.5, 2.5], [0.5, 2.0], [1.0, 2.0]];
         for (p, e) in v.iter().zip(expected.iter().chain(expected[1..].iter())) {
-            assert!((p[0] - e[0]).abs() < 1e-12 && (p[1] - e[1]).abs() < 1e-12, "{p:?} vs {e:?}");
+            assert!(
+                (p[0] - e[0]).abs() < 1e-12 && (p[1] - e[1]).abs() < 1e-12,
+                "{p:?} vs {e:?}"
+            );
         }
         let cw = polygon(start, 0.5, FRAC_PI_2, 4, 1, false);
-        assert!((cw[2][0] - 1.5).abs() < 1e-12, "clockwise turns right: {cw:?}");
+        assert!(
+            (cw[2][0] - 1.5).abs() < 1e-12,
+            "clockwise turns right: {cw:?}"
+        );
     }
 
     #[test]
@@ -206,23 +288,47 @@ mod tests {
 
     #[test]
     fn rounded_square_has_arcs_of_a_quarter_turn() {
-        let limits = Limits { v_max: 0.2, omega_max: 1.0, goal_tolerance: 0.01 };
-        let plan = Plan::Square { side: 1.0, laps: 1, corners: CornerStyle::Round { radius: 0.1 }, counter_clockwise: true };
+        let limits = Limits {
+            v_max: 0.2,
+            omega_max: 1.0,
+            goal_tolerance: 0.01,
+        };
+        let plan = Plan::Square {
+            side: 1.0,
+            laps: 1,
+            corners: CornerStyle::Round { radius: 0.1 },
+            counter_clockwise: true,
+        };
         let legs = compile(&plan, Pose2::new(0.0, 0.0, 0.0), &limits).unwrap();
-        let arcs: Vec<_> = legs.iter().filter_map(|l| match l { Leg::Drive { v, omega, duration } => Some((*v, *omega, *duration)), _ => None }).collect();
-        assert_eq!(arcs.len(), 3, "the last corner, at the start point, is not rounded");
+        let arcs: Vec<_> = legs
+            .iter()
+            .filter_map(|l| match l {
+                Leg::Drive { v, omega, duration } => Some((*v, *omega, *duration)),
+                _ => None,
+            })
+            .collect();
+        assert_eq!(
+            arcs.len(),
+            3,
+            "the last corner, at the start point, is not rounded"
+        );
         for (v, omega, duration) in arcs {
             assert!((omega * duration - FRAC_PI_2).abs() < 1e-12);
             assert!((v / omega - 0.1).abs() < 1e-12);
         }
-        assert!(matches!(legs[0], Leg::GoTo { goal, stop: false } if (goal[0] - 0.9).abs() < 1e-12));
+        assert!(
+            matches!(legs[0], Leg::GoTo { goal, stop: false } if (goal[0] - 0.9).abs() < 1e-12)
+        );
     }
 
     #[test]
     fn waypoints_stop_only_at_sharp_turns_and_the_end() {
         let route = [[0.0, 0.0], [1.0, 0.0], [2.0, 0.05], [2.0, 1.0]];
         let legs = waypoint_legs(&route, 0.0);
-        let stops: Vec<bool> = legs.iter().map(|l| matches!(l, Leg::GoTo { stop: true, .. })).collect();
+        let stops: Vec<bool> = legs
+            .iter()
+            .map(|l| matches!(l, Leg::GoTo { stop: true, .. }))
+            .collect();
         assert_eq!(stops, [false, true, true]);
     }
 }

@@ -34,11 +34,24 @@ pub struct Segment {
 pub enum Plan {
     /// A square of `side` metres, `laps` times, starting at the start pose with the first side along the start
     /// heading, turning left when `counter_clockwise`; it ends back at the start point.
-    Square { side: Real, laps: u32, corners: CornerStyle, counter_clockwise: bool },
+    Square {
+        side: Real,
+        laps: u32,
+        corners: CornerStyle,
+        counter_clockwise: bool,
+    },
     /// A regular octagon of `side` metres (turning π/4 at each corner, on the spot), otherwise as the square.
-    Octagon { side: Real, laps: u32, counter_clockwise: bool },
+    Octagon {
+        side: Real,
+        laps: u32,
+        counter_clockwise: bool,
+    },
     /// Constant (v, ω) for `duration` seconds: a circle of radius v/ω, open loop.
-    Circle { v: Real, omega: Real, duration: Real },
+    Circle {
+        v: Real,
+        omega: Real,
+        duration: Real,
+    },
     /// Visit `points` in order; with `laps` > 1 the list is driven again from its first point (a closed
     /// loop), `laps` times in all. It ends at the last point.
     Waypoints { points: Vec<[Real; 2]>, laps: u32 },
@@ -65,6 +78,9 @@ pub enum PlanError {
 
 impl PlanError {
     fn invalid(field: &str, reason: impl Into<String>) -> Self {
-        PlanError::Invalid { field: field.into(), reason: reason.into() }
+        PlanError::Invalid {
+            field: field.into(),
+            reason: reason.into(),
+        }
     }
 }

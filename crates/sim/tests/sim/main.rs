@@ -1,0 +1,9 @@
+//! Integration tests of the simulator, in one test binary.
+
+mod config_errors;
+mod determinism;
+mod landmarks;
+mod motion;
+mod plan;
+mod sensor;
+mod util;

@@ -173,7 +173,7 @@ impl World {
         })
     }
 
-    /// Whether `landmark` lies inside the arena (its boundary included).
+    /// Whether `point` lies inside the arena (its boundary included).
     pub fn in_arena(&self, point: [Real; 2]) -> bool {
         (0..2).all(|k| point[k] >= self.arena_min[k] && point[k] <= self.arena_max[k])
     }

@@ -5,5 +5,6 @@ mod determinism;
 mod landmarks;
 mod motion;
 mod plan;
+mod properties;
 mod sensor;
 mod util;

@@ -53,7 +53,7 @@ fn run_layout() -> Horizontal {
         ])
         .into(),
     ])
-    .with_row_shares([1.0, 1.0, 1.0, 1.4]);
+    .with_row_shares([1.0, 1.0, 1.0, 1.6]);
     Horizontal::new([world.into(), plots.into()]).with_column_shares([3.0, 2.0])
 }
 

@@ -23,7 +23,12 @@ const OUTLINE_SEGMENTS: usize = 48;
 /// Robot radius until a world says otherwise (e.g. recorded data without a world).
 const DEFAULT_ROBOT_RADIUS: Real = 0.1;
 /// Heading arrow length, in robot radii.
-const HEADING_LENGTH: Real = 1.8;
+const HEADING_LENGTH: Real = 2.5;
+/// Draw orders (higher on top): paths below rays below uncertainty below robots.
+const ORDER_TRAJECTORY: f32 = 15.0;
+const ORDER_RAYS: f32 = 18.0;
+const ORDER_COVARIANCE: f32 = 22.0;
+const ORDER_ROBOT: f32 = 40.0;
 
 /// A `Save` recording being written under its temporary name.
 #[derive(Debug)]
@@ -277,7 +282,8 @@ impl Recorder {
         let arrow = Arrows2D::from_vectors([point(geometry::heading(pose, HEADING_LENGTH * r))])
             .with_origins([point([pose[0], pose[1]])])
             .with_colors([color])
-            .with_radii([Radius::new_ui_points(1.5)]);
+            .with_radii([Radius::new_ui_points(1.5)])
+            .with_draw_order(ORDER_ROBOT);
         self.rec
             .log(path, &[&outline as &dyn AsComponents, &arrow])?;
         Ok(())
@@ -299,7 +305,8 @@ impl Recorder {
             paths::ROBOT_EST_COV,
             &LineStrips2D::new(strips)
                 .with_colors([style::ESTIMATE_COV])
-                .with_radii([Radius::new_ui_points(1.0)]),
+                .with_radii([Radius::new_ui_points(1.0)])
+                .with_draw_order(ORDER_COVARIANCE),
         )?;
         Ok(())
     }
@@ -333,7 +340,8 @@ impl Recorder {
                         as &dyn AsComponents,
                     &Ellipses2D::from_half_sizes([point(ellipse.semi_axes)])
                         .with_colors([style::ESTIMATE_COV])
-                        .with_line_radii([Radius::new_ui_points(1.0)]),
+                        .with_line_radii([Radius::new_ui_points(1.0)])
+                        .with_draw_order(ORDER_COVARIANCE),
                 ],
             )?;
             drawn.insert(landmark.id);
@@ -355,7 +363,8 @@ impl Recorder {
                     .map(|ray| [point(ray.from), point(ray.to)]),
             )
             .with_colors(frame.rays.iter().map(|ray| style::ray_color(ray.kind)))
-            .with_radii([Radius::new_ui_points(0.75)]),
+            .with_radii([Radius::new_ui_points(0.75)])
+            .with_draw_order(ORDER_RAYS),
         )?;
         Ok(())
     }
@@ -527,6 +536,7 @@ fn trajectory_strip(points: &[[f32; 2]], color: Rgba) -> LineStrips2D {
     LineStrips2D::new([points.to_vec()])
         .with_colors([color])
         .with_radii([Radius::new_ui_points(1.0)])
+        .with_draw_order(ORDER_TRAJECTORY)
 }
 
 fn split(bounds: Option<(Real, Real)>) -> (Option<Real>, Option<Real>) {

@@ -1,6 +1,7 @@
 //! Colours and the correlation colormap: one place to change the look.
 //!
-//! Truth is drawn in dark grey/black, the estimate in orange; sensor rays by what the filter did with them.
+//! Picked for the viewer's dark background: truth in light grey, the estimate in orange, sensor rays by what the
+//! filter did with them.
 
 use nalgebra::DMatrix;
 
@@ -9,10 +10,10 @@ use crate::{RayKind, Real, RecorderError};
 /// An sRGB colour with alpha.
 pub type Rgba = [u8; 4];
 
-pub const WALLS: Rgba = [60, 60, 60, 255];
-pub const OBSTACLES: Rgba = [140, 86, 75, 255];
-pub const TRUTH: Rgba = [30, 30, 30, 255];
-pub const TRUE_TRAJECTORY: Rgba = [110, 110, 110, 255];
+pub const WALLS: Rgba = [160, 160, 160, 255];
+pub const OBSTACLES: Rgba = [196, 156, 148, 255];
+pub const TRUTH: Rgba = [225, 225, 225, 255];
+pub const TRUE_TRAJECTORY: Rgba = [140, 140, 140, 255];
 pub const ESTIMATE: Rgba = [255, 127, 14, 255];
 pub const ESTIMATE_COV: Rgba = [230, 100, 0, 255];
 
@@ -25,10 +26,10 @@ pub const PLOT_POSITION_ERROR: Rgba = [31, 119, 180, 255];
 pub const PLOT_HEADING_ERROR: Rgba = [255, 127, 14, 255];
 pub const PLOT_NEES: Rgba = [31, 119, 180, 255];
 pub const PLOT_NIS: Rgba = [148, 103, 189, 255];
-pub const PLOT_BOUND: Rgba = [120, 120, 120, 255];
+pub const PLOT_BOUND: Rgba = [150, 150, 150, 255];
 pub const PLOT_MC_MEAN: Rgba = [31, 119, 180, 255];
 /// Individual Monte-Carlo runs: faint, so that the mean and bounds stay readable over a hundred runs.
-pub const PLOT_MC_RUN: Rgba = [100, 100, 100, 50];
+pub const PLOT_MC_RUN: Rgba = [170, 170, 170, 60];
 
 /// Line widths of time series, in UI points.
 pub const WIDTH_SERIES: f32 = 1.5;

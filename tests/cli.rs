@@ -29,7 +29,7 @@ fn invalid_cases() -> Vec<(&'static str, String, &'static str)> {
     let base = std::fs::read_to_string(scenario("square")).expect("square.toml");
     vec![
         ("unknown key", base.replace("fov_deg = 70.0", "fov_deg = 70.0\nfov_degs = 3"), "unknown field `fov_degs`"),
-        ("wrong type", base.replace("steps = 1000", "steps = \"many\""), "bad.toml:6:"),
+        ("wrong type", base.replace("steps = 1000", "steps = \"many\""), "bad.toml:8:9: invalid type: string \"many\", expected u64"),
         ("out of range", base.replace("fov_deg = 70.0", "fov_deg = 400.0"), "sensor.fov_deg = 400.0 at bad.toml:42:11: must be in (0, 360]"),
         ("negative probability", base.replace("p_detect = 0.95", "p_detect = -0.5"), "sensor.p_detect = -0.5 at bad.toml:"),
         (
@@ -68,7 +68,7 @@ fn bad_scenario_or_bad_set_exits_nonzero_and_writes_nothing() {
     let out = dir.path().join("out");
     let o = ekfslam(dir.path(), &["run", "square", "--steps", "5", "--set", "sensor.fov_deg=400", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("sensor.fov_deg = 400 at --set sensor.fov_deg=400: must be in (0, 360]"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("sensor.fov_deg = 400.0 at --set sensor.fov_deg=400: must be in (0, 360]"), "{}", stderr(&o));
     let o = ekfslam(dir.path(), &["run", "square", "--set", "sensor.nope=1", "--out", out.to_str().unwrap()]);
     assert!(!o.status.success());
     assert!(stderr(&o).contains("unknown field `nope`"), "{}", stderr(&o));

@@ -159,10 +159,10 @@ fn utias_export_reads_back_bit_exact_and_replays_to_the_live_estimate() {
     let rel_m = (a.mean() - b.mean()).norm() / a.mean().norm();
     let rel_c = (a.cov() - b.cov()).norm() / a.cov().norm();
     assert!(rel_m < 1e-9 && rel_c < 1e-9, "replay differs from the live run: mean {rel_m:e}, cov {rel_c:e}");
-    // The replay knows the truth: its pose errors are those of the live run.
-    let (lt, rt) = (live.result.metrics.totals().unwrap(), replay.metrics.totals().unwrap());
-    let (le, re) = (lt.pose_rmse_m.unwrap(), rt.pose_rmse_m.unwrap());
-    assert!((le - re).abs() <= 1e-9 * le, "pose RMSE {le} vs {re}");
+    // The replay knows the truth: its final pose error is that of the live run.
+    let error = |rows: &[ekfslam_harness::metrics::StepRow]| rows.last().and_then(|r| r.position_error).unwrap();
+    let (le, re) = (error(&live.result.metrics.rows), error(&replay.metrics.rows));
+    assert!((le - re).abs() <= 1e-9 * le, "final position error {le} vs {re}");
 }
 
 #[test]

@@ -29,11 +29,11 @@ fn decode(path: &std::path::Path) -> BTreeMap<String, Entity> {
             continue;
         }
         let chunk = Chunk::from_arrow_msg(&arrow).expect("a chunk");
-        let e = out.entry(chunk.entity_path().to_string()).or_default();
+        let e = out.entry(chunk.entity_path().to_string().trim_start_matches('/').to_string()).or_default();
         e.is_static |= chunk.is_static();
         let counts: Vec<usize> = chunk.iter_component::<rerun::components::Position2D>(positions).map(|p| p.len()).collect();
-        let steps: Vec<i64> = match chunk.timelines().get(&rerun::TimelineName::new(paths::STEP)) {
-            Some(col) => col.times_raw().to_vec(),
+        let steps: Vec<i64> = match chunk.timelines().iter().find(|(name, _)| name.as_str() == paths::STEP) {
+            Some((_, col)) => col.times_raw().to_vec(),
             None => Vec::new(),
         };
         for (i, k) in steps.iter().enumerate() {

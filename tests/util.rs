@@ -94,7 +94,7 @@ ny = 3
 [robot]
 radius = 0.2
 initial_pose = [-9.0, 0.0, 0.0]
-initial_sigma = [0.0, 0.0, 0.0]
+initial_sigma = [0.3, 0.3, 0.0]   # position uncertain, heading known exactly
 alphas = [0.04, 0.0, 0.0, 0.0, 0.0, 0.0]
 
 [sensor]

@@ -25,15 +25,15 @@ pub const BUILTINS: &[(&str, &str)] = &[
 /// Any failure of a command, with a message for the user.
 #[derive(Debug, thiserror::Error)]
 pub enum AppError {
-    #[error("{0}")]
+    #[error(transparent)]
     Scenario(#[from] ScenarioError),
-    #[error("{0}")]
+    #[error(transparent)]
     Source(#[from] SourceError),
-    #[error("{0}")]
+    #[error(transparent)]
     Run(#[from] RunError),
-    #[error("{0}")]
+    #[error(transparent)]
     Output(#[from] OutputError),
-    #[error("{0}")]
+    #[error(transparent)]
     Recorder(#[from] rec::RecorderError),
 }
 

@@ -62,7 +62,7 @@ pub enum SourceError {
     Sim(#[from] sim::SimError),
     #[error("the scenario's plan is invalid: {0}")]
     Plan(#[from] sim::plan::PlanError),
-    #[error("{0}")]
+    #[error(transparent)]
     Dataset(#[from] ekfslam_datasets::DatasetError),
     #[error("{0}")]
     Invalid(String),

@@ -30,12 +30,12 @@ fn invalid_cases() -> Vec<(&'static str, String, &'static str)> {
     vec![
         ("unknown key", base.replace("fov_deg = 70.0", "fov_deg = 70.0\nfov_degs = 3"), "unknown field `fov_degs`"),
         ("wrong type", base.replace("steps = 1000", "steps = \"many\""), "bad.toml:8:9: invalid type: string \"many\", expected u64"),
-        ("out of range", base.replace("fov_deg = 70.0", "fov_deg = 400.0"), "sensor.fov_deg = 400.0 at bad.toml:42:11: must be in (0, 360]"),
+        ("out of range", base.replace("fov_deg = 70.0", "fov_deg = 400.0"), "sensor.fov_deg = 400.0 at bad.toml:35:11: must be in (0, 360]"),
         ("negative probability", base.replace("p_detect = 0.95", "p_detect = -0.5"), "sensor.p_detect = -0.5 at bad.toml:"),
         (
             "empty landmark set",
             base.replace("layout = \"boundary\"\ncount = 8\ninset = 0.0", "layout = \"list\"\npoints = []"),
-            "world.landmarks.points at bad.toml:",
+            "world.landmarks.points = [] at bad.toml:19:10: must list at least one landmark",
         ),
         (
             "robot inside an obstacle",
@@ -53,8 +53,8 @@ fn invalid_cases() -> Vec<(&'static str, String, &'static str)> {
 fn invalid_scenarios_fail_validation_with_a_precise_message() {
     let dir = tmp();
     for (what, text, expected) in invalid_cases() {
-        let p = write(dir.path(), "bad.toml", &text);
-        let o = ekfslam(dir.path(), &["validate", p.to_str().unwrap()]);
+        write(dir.path(), "bad.toml", &text);
+        let o = ekfslam(dir.path(), &["validate", "bad.toml"]);
         assert!(!o.status.success(), "{what}: validate accepted it");
         let err = stderr(&o);
         assert!(err.contains(expected), "{what}: expected `{expected}` in:\n{err}");

@@ -7,14 +7,17 @@
 //! ```text
 //! B = Sigma H^T = Sigma0 H^T + U C (H U)^T        (Sigma0 H^T from H's 5 non-zero columns)
 //! S = H B + Q,   K = B S^-1 (Cholesky)
-//! standard:  Sigma' = Sigma - K S K^T                                  -> U += [K],    C += [-S]
+//! standard:  Sigma' = Sigma - K S K^T = Sigma - V V^T,  V = K L, S = L L^T  -> U += [V],    C += [-I]
 //! Joseph:    Sigma' = (I - K H) Sigma (I - K H)^T + K Q K^T
 //!                   = Sigma - K B^T - B K^T + K S K^T                  -> U += [K B],  C += [S -I; -I 0]
 //! ```
 //!
 //! (the Joseph expansion uses `H Sigma = B^T` and `H Sigma H^T + Q = S`; it is exact, with no assumption that K
-//! is optimal). The commit then applies `U C U^T` in one pass over the lower triangle, mirrored, so the
-//! covariance is exactly symmetric: one rank-m update instead of k rank-2 ones.
+//! is optimal). The commit then applies `U C U^T` once: one rank-m update instead of k rank-2 ones, computed so
+//! that the covariance stays exactly symmetric. The standard form's `-V V^T` needs one read+write pass, each
+//! entry `p_ij - sum_l v_il v_jl` being the same floating-point operations for `(i, j)` and `(j, i)`. The Joseph
+//! terms are applied as written (an eigen-factorisation of `C` would lose digits when `S` is large), on the
+//! lower triangle and mirrored.
 
 use crate::{CovarianceUpdate, DMatrix, Matrix2, Matrix2x3, Real};
 
@@ -87,13 +90,15 @@ pub(crate) fn h_times(blocks: &[HBlock], m: &DMatrix<Real>) -> DMatrix<Real> {
 
 /// The correction accumulated so far: `Sigma = Sigma0 + U C U^T`.
 pub(crate) struct LowRank {
+    form: CovarianceUpdate,
     u: DMatrix<Real>,
     c: DMatrix<Real>,
 }
 
 impl LowRank {
-    pub fn new(dim: usize) -> Self {
+    pub fn new(dim: usize, form: CovarianceUpdate) -> Self {
         Self {
+            form,
             u: DMatrix::zeros(dim, 0),
             c: DMatrix::zeros(0, 0),
         }
@@ -121,17 +126,17 @@ impl LowRank {
         out
     }
 
-    /// Records the covariance correction of a gain `k = b s^-1`.
+    /// Records the covariance correction of the gain `k = b s^-1`; `l` is the Cholesky factor of `s`.
     pub fn push(
         &mut self,
-        form: CovarianceUpdate,
         k: &DMatrix<Real>,
         b: &DMatrix<Real>,
         s: &DMatrix<Real>,
+        l: &DMatrix<Real>,
     ) {
         let r = k.ncols();
-        let (u_block, c_block) = match form {
-            CovarianceUpdate::Standard => (k.clone(), -s),
+        let (u_block, c_block) = match self.form {
+            CovarianceUpdate::Standard => (k * l, -DMatrix::identity(r, r)),
             CovarianceUpdate::Joseph => {
                 let mut u = DMatrix::zeros(k.nrows(), 2 * r);
                 u.columns_mut(0, r).copy_from(k);
@@ -159,34 +164,195 @@ impl LowRank {
         self.u.iter().chain(self.c.iter()).all(|v| v.is_finite())
     }
 
-    /// `cov += U C U^T`, computed on the lower triangle and mirrored, in column strips so that the mirroring
-    /// stays in cache. `cov` must be `dim x dim` and symmetric; it stays exactly symmetric.
+    /// `cov += U C U^T`; `cov` must be `dim x dim` and symmetric, and stays exactly symmetric.
     pub fn apply(&self, cov: &mut DMatrix<Real>) {
-        const STRIP: usize = 32;
-        let m = self.u.ncols();
-        if m == 0 {
+        if self.u.ncols() == 0 {
             return;
         }
-        let n = cov.nrows();
-        let w = &self.u * &self.c;
-        let (u, w) = (self.u.as_slice(), w.as_slice());
-        let p = cov.as_mut_slice();
-        for start in (0..n).step_by(STRIP) {
-            let end = (start + STRIP).min(n);
-            for j in start..end {
-                let column = &mut p[j * n + j..(j + 1) * n];
-                for l in 0..m {
-                    let coeff = u[l * n + j];
-                    for (pij, wil) in column.iter_mut().zip(&w[l * n + j..(l + 1) * n]) {
-                        *pij += coeff * wil;
-                    }
-                }
+        match self.form {
+            CovarianceUpdate::Standard => subtract_gram(cov, &self.u),
+            CovarianceUpdate::Joseph => add_lower_and_mirror(cov, &self.u, &(&self.u * &self.c)),
+        }
+    }
+}
+
+/// `p -= V V^T` in one pass over `p`, two rank-1 terms at a time; entry `(i, j)` is computed as
+/// `p_ij - (v_i0 v_j0 + v_i1 v_j1) - ...`, bit for bit the same as entry `(j, i)`.
+fn subtract_gram(p: &mut DMatrix<Real>, v: &DMatrix<Real>) {
+    let (n, m) = v.shape();
+    let v = v.as_slice();
+    let column_of = |l: usize| &v[l * n..(l + 1) * n];
+    for (j, column) in p.as_mut_slice().chunks_exact_mut(n).enumerate() {
+        for l in (0..m - 1).step_by(2) {
+            let (c0, c1) = (v[l * n + j], v[(l + 1) * n + j]);
+            for ((pij, a), b) in column.iter_mut().zip(column_of(l)).zip(column_of(l + 1)) {
+                *pij -= a * c0 + b * c1;
             }
-            for i in start + 1..n {
-                for j in start..end.min(i) {
-                    p[i * n + j] = p[j * n + i];
+        }
+        if m % 2 == 1 {
+            let c = v[(m - 1) * n + j];
+            for (pij, a) in column.iter_mut().zip(column_of(m - 1)) {
+                *pij -= a * c;
+            }
+        }
+    }
+}
+
+/// `p += W U^T` (symmetric in exact arithmetic) computed on the lower triangle and mirrored, in column strips
+/// so that the mirroring stays in cache.
+fn add_lower_and_mirror(p: &mut DMatrix<Real>, u: &DMatrix<Real>, w: &DMatrix<Real>) {
+    const STRIP: usize = 32;
+    let (n, m) = u.shape();
+    let (u, w) = (u.as_slice(), w.as_slice());
+    let p = p.as_mut_slice();
+    for start in (0..n).step_by(STRIP) {
+        let end = (start + STRIP).min(n);
+        for j in start..end {
+            let column = &mut p[j * n + j..(j + 1) * n];
+            for l in 0..m {
+                let coeff = u[l * n + j];
+                for (pij, wil) in column.iter_mut().zip(&w[l * n + j..(l + 1) * n]) {
+                    *pij += coeff * wil;
                 }
             }
         }
+        for i in start + 1..n {
+            for j in start..end.min(i) {
+                p[i * n + j] = p[j * n + i];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::{Matrix2, Matrix2x3};
+
+    /// A deterministic dense SPD matrix.
+    fn spd(n: usize) -> DMatrix<Real> {
+        let a = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 13) % 11) as Real / 11.0 - 0.4);
+        &a * a.transpose() + DMatrix::identity(n, n) * 0.1
+    }
+
+    fn block(col: usize, t: Real) -> HBlock {
+        HBlock {
+            dz_dpose: Matrix2x3::new(-0.6, -0.8, 0.0, 0.3 + t, -0.2, -1.0),
+            dz_dlandmark: Matrix2::new(0.6, 0.8, -0.3 - t, 0.2),
+            col,
+        }
+    }
+
+    fn dense_h(blocks: &[HBlock], n: usize) -> DMatrix<Real> {
+        let mut h = DMatrix::zeros(2 * blocks.len(), n);
+        for (k, b) in blocks.iter().enumerate() {
+            h.view_mut((2 * k, 0), (2, 3)).copy_from(&b.dz_dpose);
+            h.view_mut((2 * k, b.col), (2, 2))
+                .copy_from(&b.dz_dlandmark);
+        }
+        h
+    }
+
+    /// The low-rank Joseph terms equal the dense product form for ANY gain, not only the optimal one.
+    #[test]
+    fn joseph_expansion_equals_the_product_form_for_a_suboptimal_gain() {
+        let n = 3 + 2 * 20;
+        let p = spd(n);
+        let blocks = [block(7, 0.0), block(21, 0.1)];
+        let q = DMatrix::from_diagonal(&crate::DVector::from_column_slice(&[
+            0.01, 0.002, 0.03, 0.004,
+        ]));
+        let prior = PriorCov {
+            cov: &p,
+            dim: n,
+            extra_variance: 0.0,
+        };
+        let acc = LowRank::new(n, CovarianceUpdate::Standard);
+        let b = acc.sigma_ht(&prior, &blocks);
+        let h = dense_h(&blocks, n);
+        assert!(
+            (&b - &p * h.transpose()).amax() < 1e-12 * p.amax(),
+            "B = Sigma H^T from the sparse columns"
+        );
+        let s = h_times(&blocks, &b) + &q;
+        let k_optimal = &b * s.clone().try_inverse().expect("S invertible");
+        let k = &k_optimal * 1.1; // a deliberately wrong gain
+        let l = s.clone().cholesky().expect("S is SPD").l();
+        let mut joseph = LowRank::new(n, CovarianceUpdate::Joseph);
+        joseph.push(&k, &b, &s, &l);
+        let mut got = p.clone();
+        joseph.apply(&mut got);
+        let i_kh = DMatrix::identity(n, n) - &k * &h;
+        let expected = &i_kh * &p * i_kh.transpose() + &k * &q * k.transpose();
+        assert!(
+            (&got - &expected).amax() < 1e-12 * p.amax(),
+            "{:e}",
+            (&got - &expected).amax()
+        );
+        // the standard form with the wrong gain is not the same thing
+        let mut standard = LowRank::new(n, CovarianceUpdate::Standard);
+        standard.push(&k, &b, &s, &l);
+        let mut other = p.clone();
+        standard.apply(&mut other);
+        assert!((&other - &expected).amax() > 1e-4 * p.amax());
+    }
+
+    /// `apply` adds exactly the correction and leaves an exactly symmetric matrix, in both forms, for sizes
+    /// around the strip width.
+    #[test]
+    fn apply_adds_the_low_rank_term_symmetrically() {
+        for form in [CovarianceUpdate::Standard, CovarianceUpdate::Joseph] {
+            for n in [3, 31, 32, 33, 70] {
+                let p = spd(n);
+                let mut acc = LowRank::new(n, form);
+                let b = DMatrix::from_fn(n, 2, |i, j| ((i + 3 * j) % 5) as Real * 0.1 - 0.2);
+                let s = DMatrix::from_column_slice(2, 2, &[2.0, 0.3, 0.3, 1.0]);
+                let l = s.clone().cholesky().expect("SPD").l();
+                let k = &b * s.clone().try_inverse().expect("invertible");
+                acc.push(&k, &b, &s, &l);
+                let mut got = p.clone();
+                acc.apply(&mut got);
+                let expected = &p - &k * &s * k.transpose();
+                assert!(
+                    (&got - &expected).amax() < 1e-13 * p.amax(),
+                    "{form:?} n = {n}"
+                );
+                assert_eq!(
+                    got,
+                    got.transpose(),
+                    "{form:?} n = {n}: not exactly symmetric"
+                );
+            }
+        }
+    }
+
+    /// A prior block `v I` beyond the stored covariance behaves as if it were materialised.
+    #[test]
+    fn prior_blocks_act_as_materialised() {
+        let n = 7;
+        let p = spd(n);
+        let mut full = DMatrix::zeros(n + 2, n + 2);
+        full.view_mut((0, 0), (n, n)).copy_from(&p);
+        full[(n, n)] = 50.0;
+        full[(n + 1, n + 1)] = 50.0;
+        let blocks = [block(n, 0.2), block(3, 0.0)];
+        let virtual_prior = PriorCov {
+            cov: &p,
+            dim: n + 2,
+            extra_variance: 50.0,
+        };
+        let real_prior = PriorCov {
+            cov: &full,
+            dim: n + 2,
+            extra_variance: 0.0,
+        };
+        let acc = LowRank::new(n + 2, CovarianceUpdate::Standard);
+        let a = acc.sigma_ht(&virtual_prior, &blocks);
+        let b = acc.sigma_ht(&real_prior, &blocks);
+        assert!((&a - &b).amax() < 1e-14 * full.amax());
+        assert_eq!(
+            acc.top_rows(&virtual_prior, 3),
+            full.rows(0, 3).into_owned()
+        );
     }
 }

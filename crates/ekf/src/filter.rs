@@ -7,8 +7,8 @@ use nalgebra::{Cholesky, Matrix2xX, SMatrix};
 use crate::correction::{HBlock, LowRank, PriorCov, h_times};
 use crate::models::{self, MotionPrediction};
 use crate::{
-    Control, CovarianceUpdate, DMatrix, DVector, FilterConfig, FilterError, LandmarkInit, Matrix2,
-    Matrix3, MotionNoise, Observation, ObservationReport, Outcome, Real, RejectReason, UpdateMode,
+    Control, DMatrix, DVector, FilterConfig, FilterError, LandmarkInit, Matrix2, Matrix3,
+    MotionNoise, Observation, ObservationReport, Outcome, Real, RejectReason, UpdateMode,
     UpdateReport, Vector2, Vector3, wrap_angle,
 };
 
@@ -333,14 +333,9 @@ impl EkfSlam {
             extra_variance: prior_variance.unwrap_or(0.0),
         };
         let mut mean = self.mean.clone().resize_vertically(dim, 0.0);
-        let mut correction = LowRank::new(dim);
+        let mut correction = LowRank::new(dim, self.config.covariance_update);
         let mut innovations: Vec<Option<Innovation>> = vec![None; obs.len()];
-        let ctx = CorrectionContext {
-            obs,
-            lin,
-            step,
-            form: self.config.covariance_update,
-        };
+        let ctx = CorrectionContext { obs, lin, step };
         let stacked_nis = match self.config.update_mode {
             UpdateMode::Sequential => ctx.sequential(
                 &prior,
@@ -444,7 +439,6 @@ struct CorrectionContext<'a> {
     obs: &'a [Observation],
     lin: Linearisation<'a>,
     step: u64,
-    form: CovarianceUpdate,
 }
 
 impl CorrectionContext<'_> {
@@ -542,12 +536,8 @@ impl CorrectionContext<'_> {
             *mean += &k * nu;
             mean[2] = wrap_angle(mean[2]);
             let nis = nu.dot(&chol.solve(&nu)); // nu^T S^-1 nu
-            correction.push(
-                self.form,
-                &k,
-                &b,
-                &DMatrix::from_column_slice(2, 2, s.as_slice()),
-            );
+            let dyn2 = |m: Matrix2<Real>| DMatrix::from_column_slice(2, 2, m.as_slice());
+            correction.push(&k, &b, &dyn2(s), &dyn2(chol.l()));
             if !u.is_new {
                 total += nis;
             }
@@ -596,7 +586,7 @@ impl CorrectionContext<'_> {
         let k = chol.solve(&b.transpose()).transpose(); // K = B S^-1
         *mean += &k * &nu;
         mean[2] = wrap_angle(mean[2]);
-        correction.push(self.form, &k, &b, &s);
+        correction.push(&k, &b, &s, &chol.l());
 
         for (i, u) in used.iter().enumerate() {
             let s_i = s.fixed_view::<2, 2>(2 * i, 2 * i).into_owned();

@@ -29,6 +29,9 @@ pub enum AppError {
     Scenario(#[from] ScenarioError),
     #[error(transparent)]
     Source(#[from] SourceError),
+    /// The scenario parsed, but its world, plan or data set cannot be set up.
+    #[error("{file}: {error}")]
+    Setup { file: String, error: SourceError },
     #[error(transparent)]
     Run(#[from] RunError),
     #[error(transparent)]
@@ -79,6 +82,11 @@ pub fn make_source(s: &Scenario, seed: u64) -> Result<Box<dyn Source>, SourceErr
     }
 }
 
+/// A set-up error, named after the scenario it came from.
+pub fn setup_error(scenario: &Path, error: SourceError) -> AppError {
+    AppError::Setup { file: scenario.display().to_string(), error }
+}
+
 /// Checks scenario files: one result per file.
 pub fn validate(paths: &[PathBuf]) -> Vec<(PathBuf, Result<(), AppError>)> {
     paths
@@ -86,7 +94,7 @@ pub fn validate(paths: &[PathBuf]) -> Vec<(PathBuf, Result<(), AppError>)> {
         .map(|p| {
             let r = load_scenario(p, None, None, &[])
                 .map_err(AppError::from)
-                .and_then(|s| make_source(&s, s.seed).map(|_| ()).map_err(AppError::from));
+                .and_then(|s| make_source(&s, s.seed).map(|_| ()).map_err(|e| setup_error(p, e)));
             (p.clone(), r)
         })
         .collect()
@@ -152,7 +160,7 @@ pub struct RunOutcome {
 /// Runs one scenario: validation first (nothing is written for a bad scenario), then the run, then the files.
 pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcome, AppError> {
     let s = load_scenario(&req.scenario, req.seed, req.steps, &req.sets)?;
-    let mut source = make_source(&s, s.seed)?;
+    let mut source = make_source(&s, s.seed).map_err(|e| setup_error(&req.scenario, e))?;
     let sink = match (&req.sink, &req.out) {
         _ if req.no_record => None,
         (Some(sink), _) => Some(sink.clone()),

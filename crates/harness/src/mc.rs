@@ -246,7 +246,7 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
     let base = s.seed;
     let seeds: Vec<u64> = (0..req.runs).map(|i| run_seed(base, i)).collect();
     // Fail early (before any thread starts or file is written) if the scenario cannot be set up.
-    app::make_source(&s, seeds.first().copied().unwrap_or(base))?;
+    app::make_source(&s, seeds.first().copied().unwrap_or(base)).map_err(|e| app::setup_error(&req.scenario, e))?;
 
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(req.threads.unwrap_or(0))

@@ -538,7 +538,7 @@ pub fn load(source: &Source, overrides: &[Override]) -> Result<Scenario, Scenari
                 Some(o) => o.label(),
                 None => match spans.find(&key) {
                     Some(span) => format!("{}:{}", source.name, line_col(&source.text, span.start)),
-                    None => format!("{} (default value)", source.name),
+                    None => format!("{} (not set in the file)", source.name),
                 },
             };
             Problem { key, value, location, message }

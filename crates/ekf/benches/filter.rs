@@ -8,17 +8,19 @@ use std::time::Duration;
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use ekfslam_ekf::oracle::DenseEkfSlam;
 use ekfslam_ekf::{
-    Control, DMatrix, EkfSlam, FilterConfig, Matrix2, Matrix3, Measurement, MotionNoise,
-    Observation, Vector3,
+    Control, CovarianceUpdate, DMatrix, EkfSlam, FilterConfig, Matrix2, Matrix3, Measurement,
+    MotionNoise, Observation, Vector3,
 };
 
 const SIZES: [usize; 5] = [10, 100, 500, 1000, 2000];
 const ORACLE_SIZES: [usize; 3] = [10, 50, 100];
 
-fn config() -> FilterConfig {
-    FilterConfig::new(MotionNoise::VelocityAlpha([
-        0.01, 0.002, 0.002, 0.01, 0.001, 0.001,
-    ]))
+fn config(covariance_update: CovarianceUpdate) -> FilterConfig {
+    let alpha = [0.01, 0.002, 0.002, 0.01, 0.001, 0.001];
+    FilterConfig {
+        covariance_update,
+        ..FilterConfig::new(MotionNoise::VelocityAlpha(alpha))
+    }
 }
 
 fn q() -> Matrix2<f64> {
@@ -40,9 +42,9 @@ fn observation(id: u64) -> Observation {
 
 /// A filter with `n` landmarks, all initialised with full cross-covariance, then moved once so that the
 /// covariance is dense.
-fn mapped_filter(n: usize) -> EkfSlam {
+fn mapped_filter(n: usize, form: CovarianceUpdate) -> EkfSlam {
     let p0 = Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.001));
-    let mut filter = EkfSlam::new(Vector3::zeros(), p0, config()).expect("config");
+    let mut filter = EkfSlam::new(Vector3::zeros(), p0, config(form)).expect("config");
     let obs: Vec<Observation> = (1..=n as u64).map(observation).collect();
     filter.update(&obs).expect("initialise");
     filter.predict(&control()).expect("predict");
@@ -71,7 +73,7 @@ fn group_config<'c>(
 
 fn bench_filter(c: &mut Criterion) {
     for n in SIZES {
-        let filter = mapped_filter(n);
+        let filter = mapped_filter(n, CovarianceUpdate::Standard);
         let dim = filter.mean().len();
         let mut group = group_config(c, "filter", n);
 
@@ -84,6 +86,11 @@ fn bench_filter(c: &mut Criterion) {
         let obs = [observation(n as u64 / 2 + 1)];
         group.bench_with_input(BenchmarkId::new("update_one", n), &n, |b, _| {
             b.iter(|| updating.update(black_box(&obs)).expect("update"))
+        });
+
+        let mut joseph = mapped_filter(n, CovarianceUpdate::Joseph);
+        group.bench_with_input(BenchmarkId::new("update_one_joseph", n), &n, |b, _| {
+            b.iter(|| joseph.update(black_box(&obs)).expect("update"))
         });
 
         let mut matrix = DMatrix::from_element(dim, dim, 1.0);
@@ -99,8 +106,12 @@ fn bench_filter(c: &mut Criterion) {
 
 fn bench_oracle(c: &mut Criterion) {
     for n in ORACLE_SIZES {
-        let filter = mapped_filter(n);
-        let mut oracle = DenseEkfSlam::new(Vector3::zeros(), Matrix3::zeros(), config());
+        let filter = mapped_filter(n, CovarianceUpdate::Standard);
+        let mut oracle = DenseEkfSlam::new(
+            Vector3::zeros(),
+            Matrix3::zeros(),
+            config(CovarianceUpdate::Standard),
+        );
         oracle.mean = filter.mean().clone();
         oracle.cov = filter.cov().clone();
         oracle.ids = filter.landmark_ids().to_vec();

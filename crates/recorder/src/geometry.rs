@@ -1,5 +1,7 @@
 //! Plain 2D geometry for drawing: covariance ellipses and obstacle outlines as polylines.
 
+use std::f64::consts::{FRAC_PI_2, PI};
+
 use crate::{Real, Shape};
 
 /// √χ²₂(0.95): the Mahalanobis radius of the 95 % region of a 2D Gaussian.
@@ -67,6 +69,23 @@ impl Ellipse {
                 ]
             })
             .collect()
+    }
+}
+
+impl Ellipse {
+    /// Whether `self` and `other` differ by more than `tolerance` times the larger semi-major axis in centre,
+    /// either semi-axis, or the displacement of the major axis' tip by a rotation (which is nil for a circle).
+    pub fn differs_visibly(&self, other: &Ellipse, tolerance: Real) -> bool {
+        let size = self.semi_axes[0].max(other.semi_axes[0]);
+        let limit = tolerance * size;
+        let moved = (self.center[0] - other.center[0]).hypot(self.center[1] - other.center[1]);
+        // Axis directions are defined modulo π: wrap the difference to [−π/2, π/2].
+        let turn = (self.angle - other.angle + FRAC_PI_2).rem_euclid(PI) - FRAC_PI_2;
+        let eccentric = size - self.semi_axes[1].min(other.semi_axes[1]);
+        moved > limit
+            || (self.semi_axes[0] - other.semi_axes[0]).abs() > limit
+            || (self.semi_axes[1] - other.semi_axes[1]).abs() > limit
+            || turn.abs() * eccentric > limit
     }
 }
 
@@ -213,6 +232,44 @@ mod tests {
         let sym = covariance_ellipse([0.0, 0.0], [[2.0, 0.5], [0.5, 1.0]], 1.0);
         let asym = covariance_ellipse([0.0, 0.0], [[2.0, 0.4], [0.6, 1.0]], 1.0);
         assert_eq!(sym, asym);
+    }
+
+    #[test]
+    fn visible_difference_is_relative_to_the_ellipse_size() {
+        let base = Ellipse {
+            center: [1.0, 1.0],
+            semi_axes: [2.0, 1.0],
+            angle: 0.3,
+        };
+        let with = |f: &dyn Fn(&mut Ellipse)| {
+            let mut e = base;
+            f(&mut e);
+            e
+        };
+        assert!(!base.differs_visibly(&base, 0.01));
+        // 1 % of the 2.0 semi-major axis is 0.02.
+        assert!(!base.differs_visibly(&with(&|e| e.center[0] += 0.019), 0.01));
+        assert!(base.differs_visibly(&with(&|e| e.center[0] += 0.021), 0.01));
+        assert!(base.differs_visibly(&with(&|e| e.semi_axes[1] *= 0.97), 0.01));
+        // Turning by 0.01 rad moves the tip of the (2 − 1) eccentric part by 0.01: invisible; 0.03 rad is not.
+        assert!(!base.differs_visibly(&with(&|e| e.angle += 0.01), 0.01));
+        assert!(base.differs_visibly(&with(&|e| e.angle += 0.03), 0.01));
+        // The same axis reported on the other side of ±π/2 is the same ellipse.
+        let near = with(&|e| e.angle = FRAC_PI_2 - 0.001);
+        let wrapped = with(&|e| e.angle = -FRAC_PI_2 + 0.001);
+        assert!(!near.differs_visibly(&wrapped, 0.01));
+        // A circle may turn freely.
+        let circle = Ellipse {
+            semi_axes: [1.0, 1.0],
+            ..base
+        };
+        assert!(!circle.differs_visibly(
+            &Ellipse {
+                angle: 1.0,
+                ..circle
+            },
+            0.01
+        ));
     }
 
     #[test]

@@ -1,6 +1,6 @@
 //! The recorder: plain data in, Rerun entities out (layout in [`crate::paths`]).
 
-use std::collections::{BTreeSet, HashSet};
+use std::collections::{BTreeMap, HashSet};
 use std::ffi::OsStr;
 use std::path::PathBuf;
 
@@ -12,7 +12,7 @@ use rerun::{
     RecordingStreamBuilder, Scalars, SeriesLines, TextLog, TimeColumn, Transform3D,
 };
 
-use crate::geometry::{self, ELLIPSE_SCALE_95};
+use crate::geometry::{self, ELLIPSE_SCALE_95, Ellipse};
 use crate::sink::{self, Sink};
 use crate::style::{self, Rgba};
 use crate::trajectory::Trajectory;
@@ -29,6 +29,8 @@ const ORDER_TRAJECTORY: f32 = 15.0;
 const ORDER_RAYS: f32 = 18.0;
 const ORDER_COVARIANCE: f32 = 22.0;
 const ORDER_ROBOT: f32 = 40.0;
+/// A landmark ellipse is re-logged when it moved or changed by more than this share of its semi-major axis.
+const REDRAW_TOLERANCE: Real = 0.01;
 
 /// A `Save` recording being written under its temporary name.
 #[derive(Debug)]
@@ -47,8 +49,8 @@ pub struct Recorder {
     robot_radius: Real,
     true_trajectory: Trajectory,
     est_trajectory: Trajectory,
-    /// Landmark ids whose ellipse entity currently holds data (to clear those that leave the map).
-    landmark_ellipses: BTreeSet<u64>,
+    /// The ellipse last logged per landmark id (to skip unchanged ones and clear those that leave the map).
+    landmark_ellipses: BTreeMap<u64, Ellipse>,
     /// Time-series entities whose static line style has been logged.
     styled: HashSet<String>,
     world_logged: bool,
@@ -121,7 +123,7 @@ impl Recorder {
             robot_radius: DEFAULT_ROBOT_RADIUS,
             true_trajectory: Trajectory::new(paths::TRAJECTORY_TRUE),
             est_trajectory: Trajectory::new(paths::TRAJECTORY_EST),
-            landmark_ellipses: BTreeSet::new(),
+            landmark_ellipses: BTreeMap::new(),
             styled: HashSet::new(),
             world_logged: false,
             mc_names: Vec::new(),
@@ -311,9 +313,10 @@ impl Recorder {
         Ok(())
     }
 
-    /// Landmark means as labelled points; their 95 % ellipses as one `Ellipses2D` per landmark, placed and
-    /// rotated by a `Transform3D` — about 40 bytes per landmark and step instead of a polyline's 400, which
-    /// matters for thousands of steps with a hundred landmarks.
+    /// Landmark means as labelled points, every step; their 95 % ellipses as one `Ellipses2D` per landmark,
+    /// placed and rotated by a `Transform3D` (about 40 bytes instead of a polyline's 400), with the style logged
+    /// once as static data and the shape re-logged only when it moved by more than [`REDRAW_TOLERANCE`] of its
+    /// size: converged landmarks then cost nothing, which matters for thousands of steps with a hundred of them.
     fn log_landmarks(&mut self, frame: &StepFrame) -> Result<(), RecorderError> {
         self.rec.log(
             paths::LANDMARKS_EST,
@@ -323,30 +326,46 @@ impl Recorder {
                 .with_radii([Radius::new_ui_points(3.0)])
                 .with_show_labels(true),
         )?;
-        let mut drawn = BTreeSet::new();
+        let mut drawn = BTreeMap::new();
         for landmark in frame.landmarks {
             let Some(ellipse) =
                 geometry::covariance_ellipse(landmark.mean, landmark.cov, ELLIPSE_SCALE_95)
             else {
                 continue;
             };
+            if let Some(last) = self.landmark_ellipses.remove(&landmark.id)
+                && !ellipse.differs_visibly(&last, REDRAW_TOLERANCE)
+            {
+                drawn.insert(landmark.id, last);
+                continue;
+            }
+            let path = paths::landmark_cov(landmark.id);
+            if self.styled.insert(path.clone()) {
+                self.rec.log_static(
+                    path.as_str(),
+                    &Ellipses2D::update_fields()
+                        .with_colors([style::ESTIMATE_COV])
+                        .with_line_radii([Radius::new_ui_points(1.0)])
+                        .with_draw_order(ORDER_COVARIANCE),
+                )?;
+            }
             let [cx, cy] = point(ellipse.center);
             let rotation =
                 RotationAxisAngle::new([0.0, 0.0, 1.0], Angle::from_radians(ellipse.angle as f32));
             self.rec.log(
-                paths::landmark_cov(landmark.id),
+                path,
                 &[
-                    &Transform3D::from_translation_rotation([cx, cy, 0.0], rotation)
+                    &Transform3D::update_fields()
+                        .with_translation([cx, cy, 0.0])
+                        .with_rotation_axis_angle(rotation)
                         as &dyn AsComponents,
-                    &Ellipses2D::from_half_sizes([point(ellipse.semi_axes)])
-                        .with_colors([style::ESTIMATE_COV])
-                        .with_line_radii([Radius::new_ui_points(1.0)])
-                        .with_draw_order(ORDER_COVARIANCE),
+                    &Ellipses2D::update_fields().with_half_sizes([point(ellipse.semi_axes)]),
                 ],
             )?;
-            drawn.insert(landmark.id);
+            drawn.insert(landmark.id, ellipse);
         }
-        for gone in self.landmark_ellipses.difference(&drawn) {
+        // What is left was drawn before but is not in this frame (or has no valid covariance now).
+        for gone in self.landmark_ellipses.keys() {
             self.rec.log(paths::landmark_cov(*gone), &Clear::flat())?;
         }
         self.landmark_ellipses = drawn;

@@ -11,7 +11,7 @@ use nalgebra::DMatrix;
 use re_log_encoding::DecoderApp;
 use rerun::components::{Position2D, Scalar, TextLogLevel};
 use rerun::log::{Chunk, LogMsg};
-use rerun::{Arrows2D, Clear, Points2D, Scalars, TextLog, TimelineName};
+use rerun::{Arrows2D, Clear, Ellipses2D, Points2D, Scalars, TextLog, TimelineName};
 
 const STEPS: u64 = 6;
 
@@ -320,21 +320,27 @@ fn memory_chunks(recorder: Recorder, storage: &rerun::sink::MemorySinkStorage) -
 }
 
 #[test]
-fn a_landmark_that_leaves_the_map_is_cleared() {
+fn landmark_ellipses_are_relogged_when_changed_and_cleared_when_gone() {
     let (mut recorder, storage) = Recorder::memory("ekfslam_test").expect("memory");
-    let landmark = |id| LandmarkEstimate {
+    let landmark = |id, var| LandmarkEstimate {
         id,
         mean: [0.0, 0.0],
-        cov: [[1.0, 0.0], [0.0, 1.0]],
+        cov: [[var, 0.0], [0.0, var]],
     };
-    let pose_cov = [[0.0; 3]; 3];
-    for (step, landmarks) in [(0, vec![landmark(1), landmark(2)]), (1, vec![landmark(1)])] {
+    let frames = [
+        (0, vec![landmark(1, 1.0), landmark(2, 1.0)]),
+        // Unchanged landmark 1: nothing to re-log; landmark 2 left the map.
+        (1, vec![landmark(1, 1.0)]),
+        // Landmark 1 shrinks by 10 % in variance (5 % in size): visible, re-logged.
+        (2, vec![landmark(1, 0.9)]),
+    ];
+    for (step, landmarks) in frames {
         let frame = StepFrame {
             step,
             time: step as f64,
             true_pose: None,
             est_pose: [0.0; 3],
-            est_pose_cov: pose_cov,
+            est_pose_cov: [[0.0; 3]; 3],
             landmarks: &landmarks,
             rays: &[],
             position_error: None,
@@ -349,6 +355,15 @@ fn a_landmark_that_leaves_the_map_is_cleared() {
         recorder.log_step(&frame).expect("log step");
     }
     let chunks = memory_chunks(recorder, &storage);
+    let steps_with = |id, component| {
+        rows::<rerun::components::HalfSize2D>(&chunks, &paths::landmark_cov(id), component)
+            .into_iter()
+            .map(|(t, _)| t)
+            .collect::<Vec<_>>()
+    };
+    let half_sizes = Ellipses2D::descriptor_half_sizes().component;
+    assert_eq!(steps_with(1, half_sizes), [0, 2]);
+    assert_eq!(steps_with(2, half_sizes), [0]);
     let cleared = |id| {
         rows::<rerun::components::ClearIsRecursive>(
             &chunks,
@@ -361,6 +376,18 @@ fn a_landmark_that_leaves_the_map_is_cleared() {
     };
     assert_eq!(cleared(2), [1]);
     assert!(cleared(1).is_empty());
+    // The ellipse style is static, logged once per landmark.
+    let style: Vec<&Chunk> = at(&chunks, &paths::landmark_cov(1))
+        .into_iter()
+        .filter(|c| c.is_static())
+        .collect();
+    assert_eq!(style.len(), 1);
+    assert!(
+        style[0]
+            .components()
+            .get_array(Ellipses2D::descriptor_colors().component)
+            .is_some()
+    );
     // Without truth, nothing is logged for it.
     assert!(at(&chunks, paths::ROBOT_TRUE).is_empty());
 }

@@ -217,16 +217,34 @@ impl Recorder {
     pub fn log_mc_series(&mut self, series: &McSeries) -> Result<(), RecorderError> {
         check_series_name(series.name)?;
         let parts = [
-            ("mean", series.mean, style::PLOT_MC_MEAN, style::WIDTH_MEAN),
-            ("lo", series.lo, style::PLOT_BOUND, style::WIDTH_BOUND),
-            ("hi", series.hi, style::PLOT_BOUND, style::WIDTH_BOUND),
+            (
+                "mean",
+                "mean over runs",
+                series.mean,
+                style::PLOT_MC_MEAN,
+                style::WIDTH_MEAN,
+            ),
+            (
+                "lo",
+                "lower bound",
+                series.lo,
+                style::PLOT_BOUND,
+                style::WIDTH_BOUND,
+            ),
+            (
+                "hi",
+                "upper bound",
+                series.hi,
+                style::PLOT_BOUND,
+                style::WIDTH_BOUND,
+            ),
         ];
-        for (field, values, _, _) in parts {
+        for (field, _, values, _, _) in parts {
             check_lengths(series.name, field, series.steps, values)?;
         }
-        for (field, values, color, width) in parts {
+        for (field, label, values, color, width) in parts {
             let path = paths::mc_series(series.name, field);
-            self.style_series(&path, field, color, width)?;
+            self.style_series(&path, label, color, width)?;
             self.send_scalar_column(path, series.steps, values)?;
         }
         self.note_mc_name(series.name)

@@ -1,23 +1,22 @@
 //! The O(N^2) machinery of a correction, kept apart from the bookkeeping in `filter.rs`.
 //!
 //! An update never touches the filter's covariance until it has succeeded. It keeps the corrected covariance
-//! as `Sigma = Sigma0 + U C U^T`, with `U` `n x m` and `C` `m x m` small (`m = 2k` for `k` observations, `4k` in
+//! as `Sigma = Sigma0 + U C U^T`, with `U` `n x m` and `C` `m x m` small (`m = 2k` for `k` observations, `6k` in
 //! Joseph form), so that everything an observation needs is O(N m):
 //!
 //! ```text
 //! B = Sigma H^T = Sigma0 H^T + U C (H U)^T        (Sigma0 H^T from H's 5 non-zero columns)
-//! S = H B + Q,   K = B S^-1 (Cholesky)
-//! standard:  Sigma' = Sigma - K S K^T = Sigma - V V^T,  V = K L, S = L L^T  -> U += [V],    C += [-I]
+//! S = H B + Q = L L^T,   K = B S^-1 (Cholesky),   V = K L
+//! standard:  Sigma' = Sigma - K S K^T = Sigma - V V^T                 -> U += [V],      C += [-I]
 //! Joseph:    Sigma' = (I - K H) Sigma (I - K H)^T + K Q K^T
-//!                   = Sigma - K B^T - B K^T + K S K^T                  -> U += [K B],  C += [S -I; -I 0]
+//!                   = Sigma + V V^T - (K B^T + B K^T)                 -> U += [V K B],  C += [I 0 0; 0 0 -I; 0 -I 0]
 //! ```
 //!
 //! (the Joseph expansion uses `H Sigma = B^T` and `H Sigma H^T + Q = S`; it is exact, with no assumption that K
-//! is optimal). The commit then applies `U C U^T` once: one rank-m update instead of k rank-2 ones, computed so
-//! that the covariance stays exactly symmetric. The standard form's `-V V^T` needs one read+write pass, each
-//! entry `p_ij - sum_l v_il v_jl` being the same floating-point operations for `(i, j)` and `(j, i)`. The Joseph
-//! terms are applied as written (an eigen-factorisation of `C` would lose digits when `S` is large), on the
-//! lower triangle and mirrored.
+//! is optimal). The commit then applies all of it in one read+write pass over the covariance, with each entry
+//! computed as `p_ij -+ sum_l (v_il v_jl) - sum_r ((k_ir b_jr) + (b_ir k_jr))`: the same floating-point
+//! operations for `(i, j)` and `(j, i)` (products and sums of two commute exactly), so the covariance stays
+//! exactly symmetric without a mirroring pass, and the terms are used as written, not re-factorised.
 
 use crate::{CovarianceUpdate, DMatrix, Matrix2, Matrix2x3, Real};
 
@@ -88,19 +87,40 @@ pub(crate) fn h_times(blocks: &[HBlock], m: &DMatrix<Real>) -> DMatrix<Real> {
     out
 }
 
-/// The correction accumulated so far: `Sigma = Sigma0 + U C U^T`.
+/// The correction accumulated so far: `Sigma = Sigma0 + U C U^T`, and the same terms kept apart for the commit:
+/// `sign * V V^T - (K B^T + B K^T)`.
 pub(crate) struct LowRank {
     form: CovarianceUpdate,
     u: DMatrix<Real>,
     c: DMatrix<Real>,
+    gram: DMatrix<Real>,
+    gains: DMatrix<Real>,
+    cross: DMatrix<Real>,
+}
+
+/// Column `l` of an `n`-row column-major matrix.
+fn col(data: &[Real], n: usize, l: usize) -> &[Real] {
+    &data[l * n..(l + 1) * n]
+}
+
+/// `a` with the columns of `b` appended.
+fn append_columns(a: &mut DMatrix<Real>, b: &DMatrix<Real>) {
+    let (m, p) = (a.ncols(), b.ncols());
+    let grown = std::mem::replace(a, DMatrix::zeros(0, 0)).resize_horizontally(m + p, 0.0);
+    *a = grown;
+    a.columns_mut(m, p).copy_from(b);
 }
 
 impl LowRank {
     pub fn new(dim: usize, form: CovarianceUpdate) -> Self {
+        let empty = || DMatrix::zeros(dim, 0);
         Self {
             form,
-            u: DMatrix::zeros(dim, 0),
+            u: empty(),
             c: DMatrix::zeros(0, 0),
+            gram: empty(),
+            gains: empty(),
+            cross: empty(),
         }
     }
 
@@ -127,34 +147,30 @@ impl LowRank {
     }
 
     /// Records the covariance correction of the gain `k = b s^-1`; `l` is the Cholesky factor of `s`.
-    pub fn push(
-        &mut self,
-        k: &DMatrix<Real>,
-        b: &DMatrix<Real>,
-        s: &DMatrix<Real>,
-        l: &DMatrix<Real>,
-    ) {
+    pub fn push(&mut self, k: &DMatrix<Real>, b: &DMatrix<Real>, l: &DMatrix<Real>) {
         let r = k.ncols();
+        let v = k * l;
         let (u_block, c_block) = match self.form {
-            CovarianceUpdate::Standard => (k * l, -DMatrix::identity(r, r)),
+            CovarianceUpdate::Standard => (v.clone(), -DMatrix::identity(r, r)),
             CovarianceUpdate::Joseph => {
-                let mut u = DMatrix::zeros(k.nrows(), 2 * r);
-                u.columns_mut(0, r).copy_from(k);
-                u.columns_mut(r, r).copy_from(b);
-                let mut c = DMatrix::zeros(2 * r, 2 * r);
-                c.view_mut((0, 0), (r, r)).copy_from(s);
+                let mut u = DMatrix::zeros(k.nrows(), 3 * r);
+                u.columns_mut(0, r).copy_from(&v);
+                u.columns_mut(r, r).copy_from(k);
+                u.columns_mut(2 * r, r).copy_from(b);
+                let mut c = DMatrix::zeros(3 * r, 3 * r);
                 for i in 0..r {
-                    c[(i, r + i)] = -1.0;
-                    c[(r + i, i)] = -1.0;
+                    c[(i, i)] = 1.0;
+                    c[(r + i, 2 * r + i)] = -1.0;
+                    c[(2 * r + i, r + i)] = -1.0;
                 }
+                append_columns(&mut self.gains, k);
+                append_columns(&mut self.cross, b);
                 (u, c)
             }
         };
+        append_columns(&mut self.gram, &v);
         let (m, p) = (self.u.ncols(), u_block.ncols());
-        let mut u =
-            std::mem::replace(&mut self.u, DMatrix::zeros(0, 0)).resize_horizontally(m + p, 0.0);
-        u.columns_mut(m, p).copy_from(&u_block);
-        self.u = u;
+        append_columns(&mut self.u, &u_block);
         let mut c = std::mem::replace(&mut self.c, DMatrix::zeros(0, 0)).resize(m + p, m + p, 0.0);
         c.view_mut((m, m), (p, p)).copy_from(&c_block);
         self.c = c;
@@ -164,61 +180,46 @@ impl LowRank {
         self.u.iter().chain(self.c.iter()).all(|v| v.is_finite())
     }
 
-    /// `cov += U C U^T`; `cov` must be `dim x dim` and symmetric, and stays exactly symmetric.
+    /// `cov += U C U^T` in one pass; `cov` must be `dim x dim` and symmetric, and stays exactly symmetric.
     pub fn apply(&self, cov: &mut DMatrix<Real>) {
-        if self.u.ncols() == 0 {
-            return;
-        }
-        match self.form {
-            CovarianceUpdate::Standard => subtract_gram(cov, &self.u),
-            CovarianceUpdate::Joseph => add_lower_and_mirror(cov, &self.u, &(&self.u * &self.c)),
-        }
-    }
-}
-
-/// `p -= V V^T` in one pass over `p`, two rank-1 terms at a time; entry `(i, j)` is computed as
-/// `p_ij - (v_i0 v_j0 + v_i1 v_j1) - ...`, bit for bit the same as entry `(j, i)`.
-fn subtract_gram(p: &mut DMatrix<Real>, v: &DMatrix<Real>) {
-    let (n, m) = v.shape();
-    let v = v.as_slice();
-    let column_of = |l: usize| &v[l * n..(l + 1) * n];
-    for (j, column) in p.as_mut_slice().chunks_exact_mut(n).enumerate() {
-        for l in (0..m - 1).step_by(2) {
-            let (c0, c1) = (v[l * n + j], v[(l + 1) * n + j]);
-            for ((pij, a), b) in column.iter_mut().zip(column_of(l)).zip(column_of(l + 1)) {
-                *pij -= a * c0 + b * c1;
-            }
-        }
-        if m % 2 == 1 {
-            let c = v[(m - 1) * n + j];
-            for (pij, a) in column.iter_mut().zip(column_of(m - 1)) {
-                *pij -= a * c;
-            }
-        }
-    }
-}
-
-/// `p += W U^T` (symmetric in exact arithmetic) computed on the lower triangle and mirrored, in column strips
-/// so that the mirroring stays in cache.
-fn add_lower_and_mirror(p: &mut DMatrix<Real>, u: &DMatrix<Real>, w: &DMatrix<Real>) {
-    const STRIP: usize = 32;
-    let (n, m) = u.shape();
-    let (u, w) = (u.as_slice(), w.as_slice());
-    let p = p.as_mut_slice();
-    for start in (0..n).step_by(STRIP) {
-        let end = (start + STRIP).min(n);
-        for j in start..end {
-            let column = &mut p[j * n + j..(j + 1) * n];
-            for l in 0..m {
-                let coeff = u[l * n + j];
-                for (pij, wil) in column.iter_mut().zip(&w[l * n + j..(l + 1) * n]) {
-                    *pij += coeff * wil;
+        let n = cov.nrows();
+        let (v, k, b) = (
+            self.gram.as_slice(),
+            self.gains.as_slice(),
+            self.cross.as_slice(),
+        );
+        // Every observation contributes two columns, so the terms come in pairs.
+        let pairs = (0..self.gram.ncols() / 2).map(|q| 2 * q);
+        for (j, p) in cov.as_mut_slice().chunks_exact_mut(n).enumerate() {
+            for l in pairs.clone() {
+                let (v0, v1) = (col(v, n, l), col(v, n, l + 1));
+                let (c0, c1) = (v[l * n + j], v[(l + 1) * n + j]);
+                match self.form {
+                    // p_ij -= (v_i0 v_j0) + (v_i1 v_j1)
+                    CovarianceUpdate::Standard => {
+                        for ((pij, a0), a1) in p.iter_mut().zip(v0).zip(v1) {
+                            *pij -= a0 * c0 + a1 * c1;
+                        }
+                    }
+                    // p_ij += (v_i0 v_j0) + (v_i1 v_j1) - [((k_i0 b_j0) + (b_i0 k_j0)) + ((k_i1 b_j1) + (b_i1 k_j1))]
+                    CovarianceUpdate::Joseph => {
+                        let (k0, k1, b0, b1) = (
+                            col(k, n, l),
+                            col(k, n, l + 1),
+                            col(b, n, l),
+                            col(b, n, l + 1),
+                        );
+                        let (kj0, kj1, bj0, bj1) = (k0[j], k1[j], b0[j], b1[j]);
+                        // equal lengths up front, so the loop runs without bounds checks
+                        let (v0, v1, k0, k1, b0, b1) =
+                            (&v0[..n], &v1[..n], &k0[..n], &k1[..n], &b0[..n], &b1[..n]);
+                        for (i, pij) in p.iter_mut().enumerate() {
+                            let gram = v0[i] * c0 + v1[i] * c1;
+                            let cross = (k0[i] * bj0 + b0[i] * kj0) + (k1[i] * bj1 + b1[i] * kj1);
+                            *pij += gram - cross;
+                        }
+                    }
                 }
-            }
-        }
-        for i in start + 1..n {
-            for j in start..end.min(i) {
-                p[i * n + j] = p[j * n + i];
             }
         }
     }
@@ -279,7 +280,7 @@ mod tests {
         let k = &k_optimal * 1.1; // a deliberately wrong gain
         let l = s.clone().cholesky().expect("S is SPD").l();
         let mut joseph = LowRank::new(n, CovarianceUpdate::Joseph);
-        joseph.push(&k, &b, &s, &l);
+        joseph.push(&k, &b, &l);
         let mut got = p.clone();
         joseph.apply(&mut got);
         let i_kh = DMatrix::identity(n, n) - &k * &h;
@@ -291,7 +292,7 @@ mod tests {
         );
         // the standard form with the wrong gain is not the same thing
         let mut standard = LowRank::new(n, CovarianceUpdate::Standard);
-        standard.push(&k, &b, &s, &l);
+        standard.push(&k, &b, &l);
         let mut other = p.clone();
         standard.apply(&mut other);
         assert!((&other - &expected).amax() > 1e-4 * p.amax());
@@ -309,7 +310,7 @@ mod tests {
                 let s = DMatrix::from_column_slice(2, 2, &[2.0, 0.3, 0.3, 1.0]);
                 let l = s.clone().cholesky().expect("SPD").l();
                 let k = &b * s.clone().try_inverse().expect("invertible");
-                acc.push(&k, &b, &s, &l);
+                acc.push(&k, &b, &l);
                 let mut got = p.clone();
                 acc.apply(&mut got);
                 let expected = &p - &k * &s * k.transpose();

@@ -537,7 +537,7 @@ impl CorrectionContext<'_> {
             mean[2] = wrap_angle(mean[2]);
             let nis = nu.dot(&chol.solve(&nu)); // nu^T S^-1 nu
             let dyn2 = |m: Matrix2<Real>| DMatrix::from_column_slice(2, 2, m.as_slice());
-            correction.push(&k, &b, &dyn2(s), &dyn2(chol.l()));
+            correction.push(&k, &b, &dyn2(chol.l()));
             if !u.is_new {
                 total += nis;
             }
@@ -586,7 +586,7 @@ impl CorrectionContext<'_> {
         let k = chol.solve(&b.transpose()).transpose(); // K = B S^-1
         *mean += &k * &nu;
         mean[2] = wrap_angle(mean[2]);
-        correction.push(&k, &b, &s, &chol.l());
+        correction.push(&k, &b, &chol.l());
 
         for (i, u) in used.iter().enumerate() {
             let s_i = s.fixed_view::<2, 2>(2 * i, 2 * i).into_owned();

@@ -281,39 +281,13 @@ impl EkfSlam {
     ) -> Result<UpdateReport, FilterError> {
         let step = self.step;
         let n = self.mean.len();
+        let Associated {
+            mut outcomes,
+            reobserved,
+            new,
+        } = self.associate(obs)?;
 
-        // Association by known id; rejects are decided before any arithmetic.
-        let mut outcomes: Vec<Option<Outcome>> = vec![None; obs.len()];
-        let mut seen = HashSet::new();
-        let (mut reobserved, mut new) = (Vec::new(), Vec::new());
-        for (index, o) in obs.iter().enumerate() {
-            let Some(id) = o.id else {
-                outcomes[index] = Some(Outcome::Rejected(RejectReason::NoId));
-                continue;
-            };
-            if !seen.insert(id) {
-                outcomes[index] = Some(Outcome::Rejected(RejectReason::DuplicateInStep));
-                continue;
-            }
-            let cov = validated_observation(o, id, step)?;
-            match self.slots.get(&id) {
-                Some(&slot) => reobserved.push(Used {
-                    index,
-                    id,
-                    slot,
-                    is_new: false,
-                    cov,
-                }),
-                None => new.push(Used {
-                    index,
-                    id,
-                    slot: self.ids.len() + new.len(),
-                    is_new: true,
-                    cov,
-                }),
-            }
-        }
-
+        // Re-observations correct first; in Prior mode new landmarks join that correction.
         let (corrected, prior_variance) = match self.config.landmark_init {
             LandmarkInit::CrossCovariance => (reobserved.clone(), None),
             LandmarkInit::Prior { variance } => {
@@ -373,39 +347,100 @@ impl EkfSlam {
         }
         correction.apply(&mut self.cov);
         self.mean = mean;
-        if !initialised.is_empty() {
-            let grown = n + 2 * initialised.len();
-            self.cov.resize_mut(grown, grown, 0.0);
-            self.mean =
-                std::mem::replace(&mut self.mean, DVector::zeros(0)).resize_vertically(grown, 0.0);
-            for (a, (landmark, rows)) in initialised.iter().enumerate() {
-                let col = n + 2 * a;
-                self.mean.fixed_rows_mut::<2>(col).copy_from(landmark);
-                self.cov
-                    .view_mut((col, 0), (2, rows.ncols()))
-                    .copy_from(rows);
-                self.cov
-                    .view_mut((0, col), (rows.ncols(), 2))
-                    .copy_from(&rows.transpose());
-            }
-        }
+        self.append_initialised(&initialised);
         for u in &new {
             self.slots.insert(u.id, self.ids.len());
             self.ids.push(u.id);
         }
 
-        let stacked_dof = 2 * reobserved.len();
         for u in &reobserved {
-            outcomes[u.index] = Some(Outcome::Updated);
+            outcomes[u.index] = Outcome::Updated;
         }
         for u in &new {
-            outcomes[u.index] = Some(Outcome::Initialised);
+            outcomes[u.index] = Outcome::Initialised;
         }
-        let observations = obs
-            .iter()
-            .zip(outcomes.iter().zip(&innovations))
-            .map(|(o, (outcome, innovation))| {
-                let outcome = outcome.unwrap_or(Outcome::Rejected(RejectReason::NoId));
+        let stacked_dof = 2 * reobserved.len();
+        Ok(UpdateReport {
+            observations: self.reports(obs, &outcomes, &innovations),
+            stacked_nis: if stacked_dof > 0 { stacked_nis } else { None },
+            stacked_dof,
+            rejected: outcomes
+                .iter()
+                .filter(|o| matches!(o, Outcome::Rejected(_)))
+                .count(),
+            initialised: new.len(),
+        })
+    }
+
+    /// Association by known id: rejects anonymous observations and repeats of an id, splits the rest into
+    /// re-observed and new landmarks (new ones get the next free slots in order of appearance), and validates
+    /// the ones used. No arithmetic on the state yet.
+    fn associate(&self, obs: &[Observation]) -> Result<Associated, FilterError> {
+        let mut outcomes = vec![Outcome::Rejected(RejectReason::NoId); obs.len()];
+        let mut seen = HashSet::new();
+        let (mut reobserved, mut new) = (Vec::new(), Vec::new());
+        for (index, o) in obs.iter().enumerate() {
+            let Some(id) = o.id else { continue };
+            if !seen.insert(id) {
+                outcomes[index] = Outcome::Rejected(RejectReason::DuplicateInStep);
+                continue;
+            }
+            let cov = validated_observation(o, id, self.step)?;
+            match self.slots.get(&id) {
+                Some(&slot) => reobserved.push(Used {
+                    index,
+                    id,
+                    slot,
+                    is_new: false,
+                    cov,
+                }),
+                None => new.push(Used {
+                    index,
+                    id,
+                    slot: self.ids.len() + new.len(),
+                    is_new: true,
+                    cov,
+                }),
+            }
+        }
+        Ok(Associated {
+            outcomes,
+            reobserved,
+            new,
+        })
+    }
+
+    /// Grows the state by landmarks initialised with cross-covariance (their rows and the mirrored columns).
+    fn append_initialised(&mut self, initialised: &[NewLandmark]) {
+        if initialised.is_empty() {
+            return;
+        }
+        let n = self.mean.len();
+        let grown = n + 2 * initialised.len();
+        self.cov.resize_mut(grown, grown, 0.0);
+        self.mean =
+            std::mem::replace(&mut self.mean, DVector::zeros(0)).resize_vertically(grown, 0.0);
+        for (a, (landmark, rows)) in initialised.iter().enumerate() {
+            let col = n + 2 * a;
+            self.mean.fixed_rows_mut::<2>(col).copy_from(landmark);
+            self.cov
+                .view_mut((col, 0), (2, rows.ncols()))
+                .copy_from(rows);
+            self.cov
+                .view_mut((0, col), (rows.ncols(), 2))
+                .copy_from(&rows.transpose());
+        }
+    }
+
+    fn reports(
+        &self,
+        obs: &[Observation],
+        outcomes: &[Outcome],
+        innovations: &[Option<Innovation>],
+    ) -> Vec<ObservationReport> {
+        obs.iter()
+            .zip(outcomes.iter().zip(innovations))
+            .map(|(o, (&outcome, innovation))| {
                 let innovation = if outcome == Outcome::Updated {
                     *innovation
                 } else {
@@ -420,18 +455,16 @@ impl EkfSlam {
                     nis: innovation.map(|i| i.2),
                 }
             })
-            .collect();
-        Ok(UpdateReport {
-            observations,
-            stacked_nis: if stacked_dof > 0 { stacked_nis } else { None },
-            stacked_dof,
-            rejected: outcomes
-                .iter()
-                .filter(|o| matches!(o, Some(Outcome::Rejected(_))))
-                .count(),
-            initialised: new.len(),
-        })
+            .collect()
     }
+}
+
+/// The result of association: every observation's outcome so far (rejects final, the others filled in on
+/// success), and the observations that take part.
+struct Associated {
+    outcomes: Vec<Outcome>,
+    reobserved: Vec<Used>,
+    new: Vec<Used>,
 }
 
 /// What the correction routines share.

@@ -108,6 +108,9 @@ pub struct Summary {
     pub source: String,
     #[serde(flatten)]
     pub totals: Totals,
+    /// What the data-set reader noticed (negative ranges, bearings beyond ±π, skipped measurements), one line each.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub dataset_notes: Vec<String>,
     pub version: &'static str,
 }
 
@@ -185,6 +188,7 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
         seed: s.seed,
         source: source_name(&s).to_string(),
         totals,
+        dataset_notes: source.notes(),
         version: VERSION,
     };
     let timing = TimingReport::new(&result.timing, recorder.is_some());
@@ -237,6 +241,9 @@ pub fn format_summary(s: &Summary, t: &TimingReport) -> String {
     line("observations used", t_.observations_used.to_string());
     line("observations rejected", t_.observations_rejected.to_string());
     line("steps with a bump", t_.bumps.to_string());
+    if !s.dataset_notes.is_empty() {
+        line("data-set notes", format!("{} (listed in summary.json)", s.dataset_notes.len()));
+    }
     line(
         "time per step",
         format!(

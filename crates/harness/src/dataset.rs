@@ -71,8 +71,8 @@ impl Source for FreiburgSource {
     fn world_view(&self) -> ekfslam_recorder::WorldView {
         view_around(&self.truth)
     }
-    fn warnings(&self) -> &[Warning] {
-        &self.warnings
+    fn notes(&self) -> Vec<String> {
+        self.warnings.iter().map(ToString::to_string).collect()
     }
 }
 
@@ -84,6 +84,8 @@ pub struct UtiasSource {
     warnings: Vec<Warning>,
     initial: Option<[f64; 3]>,
     start_from_truth: bool,
+    /// Skipped measurements: of other robots, with unknown barcodes, before the first odometry row.
+    skipped: (usize, usize, usize),
 }
 
 impl UtiasSource {
@@ -107,7 +109,12 @@ impl UtiasSource {
                 "dataset.initial_pose_from_groundtruth is set, but the log has no ground truth at its start".into(),
             ));
         }
-        Ok(Self { steps: replay.steps.into_iter(), groundtruth, truth, warnings, initial, start_from_truth })
+        let skipped = (
+            replay.skipped_robot_measurements,
+            replay.skipped_unknown_barcodes,
+            replay.skipped_before_first_odometry,
+        );
+        Ok(Self { steps: replay.steps.into_iter(), groundtruth, truth, warnings, initial, start_from_truth, skipped })
     }
 }
 
@@ -143,8 +150,15 @@ impl Source for UtiasSource {
     fn world_view(&self) -> ekfslam_recorder::WorldView {
         view_around(&self.truth)
     }
-    fn warnings(&self) -> &[Warning] {
-        &self.warnings
+    fn notes(&self) -> Vec<String> {
+        let mut notes: Vec<String> = self.warnings.iter().map(ToString::to_string).collect();
+        let counts = [
+            (self.skipped.0, "measurements of other robots skipped"),
+            (self.skipped.1, "measurements with an unknown barcode skipped"),
+            (self.skipped.2, "measurements before the first odometry row skipped"),
+        ];
+        notes.extend(counts.iter().filter(|(n, _)| *n > 0).map(|(n, what)| format!("{n} {what}")));
+        notes
     }
 }
 

@@ -49,9 +49,9 @@ pub trait Source {
     fn initial_pose(&self) -> Option<[f64; 3]> {
         None
     }
-    /// Oddities met while reading recorded data (the simulator has none).
-    fn warnings(&self) -> &[ekfslam_datasets::Warning] {
-        &[]
+    /// Oddities met while reading recorded data, one line each (the simulator has none).
+    fn notes(&self) -> Vec<String> {
+        Vec::new()
     }
 }
 

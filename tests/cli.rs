@@ -8,7 +8,11 @@ fn builtin_scenarios_validate() {
     let args: Vec<String> = ["validate", "square", "octagon", "loop_closure"]
         .iter()
         .map(|s| s.to_string())
-        .chain(["square", "octagon", "loop_closure"].iter().map(|n| scenario(n).display().to_string()))
+        .chain(
+            ["square", "octagon", "loop_closure"]
+                .iter()
+                .map(|n| scenario(n).display().to_string()),
+        )
         .collect();
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let out = ok(&ekfslam(dir.path(), &args));
@@ -19,8 +23,14 @@ fn builtin_scenarios_validate() {
 fn list_shows_every_builtin_with_a_description() {
     let out = ok(&ekfslam(&root(), &["list"]));
     for name in ["square", "octagon", "loop_closure"] {
-        let line = out.lines().find(|l| l.starts_with(name)).unwrap_or_else(|| panic!("{name} missing:\n{out}"));
-        assert!(line.len() > name.len() + 10, "no description for {name}: {line}");
+        let line = out
+            .lines()
+            .find(|l| l.starts_with(name))
+            .unwrap_or_else(|| panic!("{name} missing:\n{out}"));
+        assert!(
+            line.len() > name.len() + 10,
+            "no description for {name}: {line}"
+        );
     }
 }
 
@@ -57,7 +67,10 @@ fn invalid_scenarios_fail_validation_with_a_precise_message() {
         let o = ekfslam(dir.path(), &["validate", "bad.toml"]);
         assert!(!o.status.success(), "{what}: validate accepted it");
         let err = stderr(&o);
-        assert!(err.contains(expected), "{what}: expected `{expected}` in:\n{err}");
+        assert!(
+            err.contains(expected),
+            "{what}: expected `{expected}` in:\n{err}"
+        );
         assert!(!err.contains("panicked"), "{what}: panicked:\n{err}");
     }
 }
@@ -66,21 +79,61 @@ fn invalid_scenarios_fail_validation_with_a_precise_message() {
 fn bad_scenario_or_bad_set_exits_nonzero_and_writes_nothing() {
     let dir = tmp();
     let out = dir.path().join("out");
-    let o = ekfslam(dir.path(), &["run", "square", "--steps", "5", "--set", "sensor.fov_deg=400", "--out", out.to_str().unwrap()]);
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "run",
+            "square",
+            "--steps",
+            "5",
+            "--set",
+            "sensor.fov_deg=400",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("sensor.fov_deg = 400.0 at --set sensor.fov_deg=400: must be in (0, 360]"), "{}", stderr(&o));
-    let o = ekfslam(dir.path(), &["run", "square", "--set", "sensor.nope=1", "--out", out.to_str().unwrap()]);
+    assert!(
+        stderr(&o)
+            .contains("sensor.fov_deg = 400.0 at --set sensor.fov_deg=400: must be in (0, 360]"),
+        "{}",
+        stderr(&o)
+    );
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "run",
+            "square",
+            "--set",
+            "sensor.nope=1",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    );
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("unknown field `nope`"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("unknown field `nope`"),
+        "{}",
+        stderr(&o)
+    );
     let bad = write(dir.path(), "bad.toml", "name = \"x\"\nsteps = 0\n");
-    let o = ekfslam(dir.path(), &["run", bad.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let o = ekfslam(
+        dir.path(),
+        &["run", bad.to_str().unwrap(), "--out", out.to_str().unwrap()],
+    );
     assert!(!o.status.success());
     assert!(!out.exists(), "an output folder was created for a bad run");
-    assert_eq!(files_in(dir.path()), vec!["bad.toml".to_string()], "files were written");
+    assert_eq!(
+        files_in(dir.path()),
+        vec!["bad.toml".to_string()],
+        "files were written"
+    );
 }
 
 fn assert_finite(v: &serde_json::Value, key: &str) {
-    let x = v[key].as_f64().unwrap_or_else(|| panic!("{key} is not a number: {}", v[key]));
+    let x = v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} is not a number: {}", v[key]));
     assert!(x.is_finite(), "{key} = {x}");
 }
 
@@ -89,22 +142,41 @@ fn every_builtin_runs_and_writes_a_complete_summary() {
     let dir = tmp();
     for name in ["square", "octagon", "loop_closure"] {
         let out = dir.path().join(name);
-        let stdout = ok(&ekfslam(dir.path(), &["run", name, "--steps", "60", "--out", out.to_str().unwrap()]));
+        let stdout = ok(&ekfslam(
+            dir.path(),
+            &["run", name, "--steps", "60", "--out", out.to_str().unwrap()],
+        ));
         assert!(stdout.contains("landmark MAE"), "{stdout}");
         let s = json(&out.join("summary.json"));
         assert_eq!(s["scenario"], name);
         assert_eq!(s["steps"], 60);
-        for key in ["pose_rmse_m", "heading_rmse_rad", "landmark_rmse_m", "final_pose_nees", "mean_nis"] {
+        for key in [
+            "pose_rmse_m",
+            "heading_rmse_rad",
+            "landmark_rmse_m",
+            "final_pose_nees",
+            "mean_nis",
+        ] {
             assert_finite(&s, key);
         }
-        let mae = s["landmark_mae_m"].as_array().expect("landmark_mae_m is [x, y]");
+        let mae = s["landmark_mae_m"]
+            .as_array()
+            .expect("landmark_mae_m is [x, y]");
         assert_eq!(mae.len(), 2);
-        assert!(s["landmarks_mapped"].as_u64().unwrap() > 0, "{name}: nothing mapped in 60 steps");
+        assert!(
+            s["landmarks_mapped"].as_u64().unwrap() > 0,
+            "{name}: nothing mapped in 60 steps"
+        );
         assert!(s["version"].is_string() && s["bumps"].is_u64() && s["seed"].is_u64());
         let csv = std::fs::read_to_string(out.join("steps.csv")).unwrap();
         assert_eq!(csv.lines().count(), 1 + 61, "header + steps 0..=60");
         assert!(out.join(format!("{name}.rrd")).exists());
-        assert!(json(&out.join("timing.json"))["step_s_without_recording"].as_f64().unwrap() > 0.0);
+        assert!(
+            json(&out.join("timing.json"))["step_s_without_recording"]
+                .as_f64()
+                .unwrap()
+                > 0.0
+        );
     }
 }
 
@@ -115,7 +187,17 @@ fn noise_free_runs_recover_the_truth() {
         let out = dir.path().join(name);
         ok(&ekfslam(
             dir.path(),
-            &["run", name, "--steps", "300", "--set", "noise_free=true", "--no-record", "--out", out.to_str().unwrap()],
+            &[
+                "run",
+                name,
+                "--steps",
+                "300",
+                "--set",
+                "noise_free=true",
+                "--no-record",
+                "--out",
+                out.to_str().unwrap(),
+            ],
         ));
         let s = json(&out.join("summary.json"));
         assert!(s["landmarks_mapped"].as_u64().unwrap() >= 3, "{name}: {s}");
@@ -130,7 +212,17 @@ fn noise_free_runs_recover_the_truth() {
 fn same_seed_gives_identical_files_and_the_resolved_scenario_repeats_the_run() {
     let dir = tmp();
     let run = |out: &str, scenario: &str, extra: &[&str]| {
-        let mut args = vec!["run", scenario, "--steps", "120", "--no-record", "--set", "sensor.clutter_rate=0.5", "--out", out];
+        let mut args = vec![
+            "run",
+            scenario,
+            "--steps",
+            "120",
+            "--no-record",
+            "--set",
+            "sensor.clutter_rate=0.5",
+            "--out",
+            out,
+        ];
         args.extend_from_slice(extra);
         ok(&ekfslam(dir.path(), &args));
     };
@@ -139,17 +231,28 @@ fn same_seed_gives_identical_files_and_the_resolved_scenario_repeats_the_run() {
     let a = dir.path().join("a");
     let b = dir.path().join("b");
     for f in ["summary.json", "steps.csv", "scenario.toml"] {
-        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(b.join(f)).unwrap(), "{f} differs");
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs"
+        );
     }
     // `ekfslam run DIR/scenario.toml` repeats the run exactly.
     run("c", a.join("scenario.toml").to_str().unwrap(), &[]);
     let c = dir.path().join("c");
     for f in ["summary.json", "steps.csv"] {
-        assert_eq!(std::fs::read(a.join(f)).unwrap(), std::fs::read(c.join(f)).unwrap(), "{f} differs on re-run");
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(c.join(f)).unwrap(),
+            "{f} differs on re-run"
+        );
     }
     // A different seed gives a different run.
     run("d", "square", &["--seed", "8"]);
-    assert_ne!(std::fs::read(a.join("steps.csv")).unwrap(), std::fs::read(dir.path().join("d/steps.csv")).unwrap());
+    assert_ne!(
+        std::fs::read(a.join("steps.csv")).unwrap(),
+        std::fs::read(dir.path().join("d/steps.csv")).unwrap()
+    );
 }
 
 #[test]
@@ -162,5 +265,9 @@ fn spawn_without_a_viewer_says_how_to_install_one() {
         .output()
         .expect("runs");
     assert!(!o.status.success());
-    assert!(stderr(&o).contains("pip install rerun-sdk"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("pip install rerun-sdk"),
+        "{}",
+        stderr(&o)
+    );
 }

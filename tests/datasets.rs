@@ -11,27 +11,46 @@ use nalgebra::{DMatrix, DVector};
 use crate::util::*;
 
 fn set(key: &str, value: &str) -> Override {
-    Override { key: key.into(), value: value.into() }
+    Override {
+        key: key.into(),
+        value: value.into(),
+    }
 }
 
 #[test]
 fn freiburg_runs_end_to_end_with_a_recording_and_maps_well() {
     let dir = tmp();
     let out = dir.path().join("out");
-    let stdout = ok(&ekfslam(dir.path(), &["run", scenario("freiburg").to_str().unwrap(), "--out", out.to_str().unwrap()]));
+    let stdout = ok(&ekfslam(
+        dir.path(),
+        &[
+            "run",
+            scenario("freiburg").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ));
     let s = json(&out.join("summary.json"));
     assert_eq!(s["steps"], 331, "all 331 steps are processed");
     assert_eq!(s["landmarks_mapped"], 9);
     let rmse = s["landmark_rmse_m"].as_f64().unwrap();
     assert!(rmse < 0.5, "landmark RMSE {rmse} m");
-    assert!(s["final_pose_nees"].is_null(), "no trajectory truth, no pose NEES");
+    assert!(
+        s["final_pose_nees"].is_null(),
+        "no trajectory truth, no pose NEES"
+    );
     assert!(out.join("freiburg.rrd").exists(), "{stdout}");
 }
 
 /// A dense textbook EKF step of the course-exact mode, written from the equations: odometry prediction with additive R,
 /// new landmarks set from their first observation with 1000·I prior and no cross terms, then one stacked correction
 /// of all the step's observations (new ones with zero innovation), θ and bearing innovations wrapped.
-fn course_exact_step(mu: &mut DVector<f64>, sigma: &mut DMatrix<f64>, slots: &mut Vec<u32>, step: &freiburg::Step) {
+fn course_exact_step(
+    mu: &mut DVector<f64>,
+    sigma: &mut DMatrix<f64>,
+    slots: &mut Vec<u32>,
+    step: &freiburg::Step,
+) {
     let n = mu.len();
     let (r1, t, r2) = (step.odometry.rot1, step.odometry.trans, step.odometry.rot2);
     let th = mu[2];
@@ -73,7 +92,10 @@ fn course_exact_step(mu: &mut DVector<f64>, sigma: &mut DMatrix<f64>, slots: &mu
         let sq = qq.sqrt();
         nu[2 * i] = s.range - sq;
         nu[2 * i + 1] = wrap_angle(s.bearing - wrap_angle(dy.atan2(dx) - mu[2]));
-        let rows = [[-dx / sq, -dy / sq, 0.0, dx / sq, dy / sq], [dy / qq, -dx / qq, -1.0, -dy / qq, dx / qq]];
+        let rows = [
+            [-dx / sq, -dy / sq, 0.0, dx / sq, dy / sq],
+            [dy / qq, -dx / qq, -1.0, -dy / qq, dx / qq],
+        ];
         for (a, row) in rows.iter().enumerate() {
             for (b, col) in [0, 1, 2, j, j + 1].into_iter().enumerate() {
                 h[(2 * i + a, col)] = row[b];
@@ -91,22 +113,49 @@ fn course_exact_step(mu: &mut DVector<f64>, sigma: &mut DMatrix<f64>, slots: &mu
 
 #[test]
 fn course_exact_mode_matches_the_equations_for_the_first_steps() {
-    let sets = [set("filter.landmark_init", "\"prior\""), set("filter.update", "\"batch\""), set("filter.covariance", "\"standard\"")];
-    let log = freiburg::read_sensor_data(&root().join("scenarios/data/freiburg/sensor_data.dat")).unwrap();
+    let sets = [
+        set("filter.landmark_init", "\"prior\""),
+        set("filter.update", "\"batch\""),
+        set("filter.covariance", "\"standard\""),
+    ];
+    let log = freiburg::read_sensor_data(&root().join("scenarios/data/freiburg/sensor_data.dat"))
+        .unwrap();
     for steps in [1u64, 2, 4] {
         let s = app::load_scenario(&scenario("freiburg"), None, Some(steps), &sets).unwrap();
         let mut source = app::make_source(&s, 0).unwrap();
-        let r = runner::run(&s, source.as_mut(), runner::RunOptions { max_steps: steps, recorder: None, progress: None }).unwrap();
+        let r = runner::run(
+            &s,
+            source.as_mut(),
+            runner::RunOptions {
+                max_steps: steps,
+                recorder: None,
+                progress: None,
+            },
+        )
+        .unwrap();
         let (mut mu, mut sigma, mut slots) = (DVector::zeros(3), DMatrix::zeros(3, 3), Vec::new());
         for step in &log.steps[..steps as usize] {
             course_exact_step(&mut mu, &mut sigma, &mut slots, step);
         }
-        assert_eq!(r.filter.landmark_ids(), slots.iter().map(|&i| u64::from(i)).collect::<Vec<_>>().as_slice());
+        assert_eq!(
+            r.filter.landmark_ids(),
+            slots
+                .iter()
+                .map(|&i| u64::from(i))
+                .collect::<Vec<_>>()
+                .as_slice()
+        );
         let (fm, fc) = (r.filter.mean(), r.filter.cov());
         let rel_m = (fm - &mu).norm() / mu.norm();
         let rel_c = (fc - &sigma).norm() / sigma.norm();
-        assert!(rel_m < 1e-9, "after {steps} steps: mean differs by {rel_m:e} (relative)");
-        assert!(rel_c < 1e-9, "after {steps} steps: covariance differs by {rel_c:e} (relative)");
+        assert!(
+            rel_m < 1e-9,
+            "after {steps} steps: mean differs by {rel_m:e} (relative)"
+        );
+        assert!(
+            rel_c < 1e-9,
+            "after {steps} steps: covariance differs by {rel_c:e} (relative)"
+        );
     }
 }
 
@@ -125,20 +174,30 @@ fn utias_export_reads_back_bit_exact_and_replays_to_the_live_estimate() {
     // Controls: row k holds step k's control; measurements carry the step's time and raw values.
     assert_eq!(log.odometry.len(), live.steps.len() + 1);
     for (row, st) in log.odometry.iter().zip(&live.steps) {
-        let ekf::Control::Velocity { v, omega, .. } = st.control else { panic!("velocity control") };
-        assert_eq!((row.v.to_bits(), row.omega.to_bits()), (v.to_bits(), omega.to_bits()));
+        let ekf::Control::Velocity { v, omega, .. } = st.control else {
+            panic!("velocity control")
+        };
+        assert_eq!(
+            (row.v.to_bits(), row.omega.to_bits()),
+            (v.to_bits(), omega.to_bits())
+        );
     }
     let live_z: Vec<(u64, u64, u64)> = live
         .steps
         .iter()
         .flat_map(|st| st.sightings.iter().map(move |x| (st.time, x)))
         .map(|(t, x)| match x.z {
-            ekf::Measurement::RangeBearing { range, bearing } => (t.to_bits(), range.to_bits(), bearing.to_bits()),
+            ekf::Measurement::RangeBearing { range, bearing } => {
+                (t.to_bits(), range.to_bits(), bearing.to_bits())
+            }
             _ => panic!("range-bearing"),
         })
         .collect();
-    let read_z: Vec<(u64, u64, u64)> =
-        log.measurements.iter().map(|m| (m.time.to_bits(), m.range.to_bits(), m.bearing.to_bits())).collect();
+    let read_z: Vec<(u64, u64, u64)> = log
+        .measurements
+        .iter()
+        .map(|m| (m.time.to_bits(), m.range.to_bits(), m.bearing.to_bits()))
+        .collect();
     assert_eq!(live_z, read_z);
     // Replaying the export with the same filter settings reproduces the live estimate.
     let text = format!(
@@ -152,17 +211,36 @@ fn utias_export_reads_back_bit_exact_and_replays_to_the_live_estimate() {
     let file = write(dir.path(), "replay.toml", &text);
     let replay_s = app::load_scenario(&file, None, None, &[]).unwrap();
     let mut source = app::make_source(&replay_s, 0).unwrap();
-    let replay =
-        runner::run(&replay_s, source.as_mut(), runner::RunOptions { max_steps: 100000, recorder: None, progress: None }).unwrap();
+    let replay = runner::run(
+        &replay_s,
+        source.as_mut(),
+        runner::RunOptions {
+            max_steps: 100000,
+            recorder: None,
+            progress: None,
+        },
+    )
+    .unwrap();
     let (a, b) = (live.result.filter, replay.filter);
     assert_eq!(a.landmark_ids().len(), b.landmark_ids().len());
     let rel_m = (a.mean() - b.mean()).norm() / a.mean().norm();
     let rel_c = (a.cov() - b.cov()).norm() / a.cov().norm();
-    assert!(rel_m < 1e-9 && rel_c < 1e-9, "replay differs from the live run: mean {rel_m:e}, cov {rel_c:e}");
+    assert!(
+        rel_m < 1e-9 && rel_c < 1e-9,
+        "replay differs from the live run: mean {rel_m:e}, cov {rel_c:e}"
+    );
     // The replay knows the truth: its final pose error is that of the live run.
-    let error = |rows: &[ekfslam_harness::metrics::StepRow]| rows.last().and_then(|r| r.position_error).unwrap();
-    let (le, re) = (error(&live.result.metrics.rows), error(&replay.metrics.rows));
-    assert!((le - re).abs() <= 1e-9 * le, "final position error {le} vs {re}");
+    let error = |rows: &[ekfslam_harness::metrics::StepRow]| {
+        rows.last().and_then(|r| r.position_error).unwrap()
+    };
+    let (le, re) = (
+        error(&live.result.metrics.rows),
+        error(&replay.metrics.rows),
+    );
+    assert!(
+        (le - re).abs() <= 1e-9 * le,
+        "final position error {le} vs {re}"
+    );
 }
 
 #[test]
@@ -174,16 +252,24 @@ fn freiburg_export_reads_back_bit_exact() {
     let log = freiburg::read_sensor_data(&dir.path().join("sensor_data.dat")).unwrap();
     assert_eq!(log.steps.len(), live.steps.len());
     for (read, st) in log.steps.iter().zip(&live.steps) {
-        let ekf::Control::Velocity { v, omega, dt } = st.control else { panic!("velocity control") };
+        let ekf::Control::Velocity { v, omega, dt } = st.control else {
+            panic!("velocity control")
+        };
         let o = arc_to_odometry(v, omega, dt);
         let bits = |o: &freiburg::Odometry| (o.rot1.to_bits(), o.trans.to_bits(), o.rot2.to_bits());
         assert_eq!(bits(&read.odometry), bits(&o));
-        let z: Vec<(u32, u64, u64)> = read.sightings.iter().map(|x| (x.id, x.range.to_bits(), x.bearing.to_bits())).collect();
+        let z: Vec<(u32, u64, u64)> = read
+            .sightings
+            .iter()
+            .map(|x| (x.id, x.range.to_bits(), x.bearing.to_bits()))
+            .collect();
         let want: Vec<(u32, u64, u64)> = st
             .sightings
             .iter()
             .map(|x| match x.z {
-                ekf::Measurement::RangeBearing { range, bearing } => (x.id.unwrap() as u32, range.to_bits(), bearing.to_bits()),
+                ekf::Measurement::RangeBearing { range, bearing } => {
+                    (x.id.unwrap() as u32, range.to_bits(), bearing.to_bits())
+                }
                 _ => panic!("range-bearing"),
             })
             .collect();
@@ -195,18 +281,39 @@ fn freiburg_export_reads_back_bit_exact() {
 
 #[test]
 fn arc_to_odometry_lands_where_the_velocity_model_does() {
-    for (v, w, dt) in [(0.3, 0.0, 0.1), (0.3, 1e-12, 0.1), (0.2, 1.0, 0.1), (0.0, 0.8, 0.1), (-0.4, -0.5, 0.2), (1.0, 3.0, 1.0)] {
+    for (v, w, dt) in [
+        (0.3, 0.0, 0.1),
+        (0.3, 1e-12, 0.1),
+        (0.2, 1.0, 0.1),
+        (0.0, 0.8, 0.1),
+        (-0.4, -0.5, 0.2),
+        (1.0, 3.0, 1.0),
+    ] {
         let o = arc_to_odometry(v, w, dt);
         // Exact arc from the origin facing +x.
         let (x, y, th) = if w.abs() < 1e-9 {
             (v * dt, 0.0, w * dt)
         } else {
-            ((v / w) * (w * dt).sin(), (v / w) * (1.0 - (w * dt).cos()), w * dt)
+            (
+                (v / w) * (w * dt).sin(),
+                (v / w) * (1.0 - (w * dt).cos()),
+                w * dt,
+            )
         };
-        let (ox, oy, oth) = (o.trans * o.rot1.cos(), o.trans * o.rot1.sin(), o.rot1 + o.rot2);
+        let (ox, oy, oth) = (
+            o.trans * o.rot1.cos(),
+            o.trans * o.rot1.sin(),
+            o.rot1 + o.rot2,
+        );
         let scale = 1.0 + v.abs() * dt;
-        assert!((ox - x).abs() < 1e-12 * scale && (oy - y).abs() < 1e-12 * scale, "({v}, {w}, {dt}): ({ox}, {oy}) vs ({x}, {y})");
-        assert!(wrap_angle(oth - th).abs() < 1e-12, "({v}, {w}, {dt}): heading {oth} vs {th}");
+        assert!(
+            (ox - x).abs() < 1e-12 * scale && (oy - y).abs() < 1e-12 * scale,
+            "({v}, {w}, {dt}): ({ox}, {oy}) vs ({x}, {y})"
+        );
+        assert!(
+            wrap_angle(oth - th).abs() < 1e-12,
+            "({v}, {w}, {dt}): heading {oth} vs {th}"
+        );
         assert!(o.trans >= 0.0);
     }
 }

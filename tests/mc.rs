@@ -6,14 +6,35 @@ use ekfslam_harness::ekf::nees::average_bounds;
 use crate::util::*;
 
 /// Runs `ekfslam mc` on the linear-Gaussian scenario with extra `[filter]` lines; returns the summary.
-fn mc(dir: &std::path::Path, name: &str, extra_filter: &str, runs: usize, steps: u64, threads: usize) -> serde_json::Value {
-    let file = write(dir, &format!("{name}.toml"), &linear_gaussian(steps, extra_filter));
+fn mc(
+    dir: &std::path::Path,
+    name: &str,
+    extra_filter: &str,
+    runs: usize,
+    steps: u64,
+    threads: usize,
+) -> serde_json::Value {
+    let file = write(
+        dir,
+        &format!("{name}.toml"),
+        &linear_gaussian(steps, extra_filter),
+    );
     let out = dir.join(name);
     let runs = runs.to_string();
     let threads = threads.to_string();
     let o = ekfslam(
         dir,
-        &["mc", file.to_str().unwrap(), "--runs", &runs, "--threads", &threads, "--out", out.to_str().unwrap(), "--no-record"],
+        &[
+            "mc",
+            file.to_str().unwrap(),
+            "--runs",
+            &runs,
+            "--threads",
+            &threads,
+            "--out",
+            out.to_str().unwrap(),
+            "--no-record",
+        ],
     );
     ok(&o);
     json(&out.join("mc_summary.json"))
@@ -62,12 +83,39 @@ fn an_overconfident_filter_is_reported_optimistic_and_a_pessimistic_one_pessimis
 #[test]
 fn check_flag_gates_on_the_verdict() {
     let dir = tmp();
-    let file = write(dir.path(), "over.toml", &linear_gaussian(60, "sigma_xy = 0.05"));
-    let o = ekfslam(dir.path(), &["mc", file.to_str().unwrap(), "--runs", "10", "--check", "--no-record"]);
+    let file = write(
+        dir.path(),
+        "over.toml",
+        &linear_gaussian(60, "sigma_xy = 0.05"),
+    );
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "mc",
+            file.to_str().unwrap(),
+            "--runs",
+            "10",
+            "--check",
+            "--no-record",
+        ],
+    );
     assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
-    assert!(stdout(&o).contains("rule: consistent when"), "the rule is printed with the verdict");
+    assert!(
+        stdout(&o).contains("rule: consistent when"),
+        "the rule is printed with the verdict"
+    );
     let file = write(dir.path(), "exact.toml", &linear_gaussian(60, ""));
-    let o = ekfslam(dir.path(), &["mc", file.to_str().unwrap(), "--runs", "10", "--check", "--no-record"]);
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "mc",
+            file.to_str().unwrap(),
+            "--runs",
+            "10",
+            "--check",
+            "--no-record",
+        ],
+    );
     assert!(o.status.success(), "{}", stdout(&o));
 }
 
@@ -77,7 +125,20 @@ fn results_are_byte_identical_for_any_thread_count() {
     let file = write(dir.path(), "lg.toml", &linear_gaussian(50, ""));
     for t in ["1", "2"] {
         let out = dir.path().join(format!("t{t}"));
-        ok(&ekfslam(dir.path(), &["mc", file.to_str().unwrap(), "--runs", "8", "--threads", t, "--out", out.to_str().unwrap(), "--no-record"]));
+        ok(&ekfslam(
+            dir.path(),
+            &[
+                "mc",
+                file.to_str().unwrap(),
+                "--runs",
+                "8",
+                "--threads",
+                t,
+                "--out",
+                out.to_str().unwrap(),
+                "--no-record",
+            ],
+        ));
     }
     for f in ["mc_summary.json", "mc_steps.csv", "scenario.toml"] {
         let a = std::fs::read(dir.path().join("t1").join(f)).unwrap();
@@ -87,7 +148,22 @@ fn results_are_byte_identical_for_any_thread_count() {
     // Same for a nonlinear scenario with clutter and misses.
     for t in ["1", "2"] {
         let out = dir.path().join(format!("sq{t}"));
-        ok(&ekfslam(dir.path(), &["mc", "square", "--runs", "4", "--steps", "80", "--threads", t, "--out", out.to_str().unwrap(), "--no-record"]));
+        ok(&ekfslam(
+            dir.path(),
+            &[
+                "mc",
+                "square",
+                "--runs",
+                "4",
+                "--steps",
+                "80",
+                "--threads",
+                t,
+                "--out",
+                out.to_str().unwrap(),
+                "--no-record",
+            ],
+        ));
     }
     let a = std::fs::read(dir.path().join("sq1/mc_steps.csv")).unwrap();
     let b = std::fs::read(dir.path().join("sq2/mc_steps.csv")).unwrap();
@@ -98,30 +174,91 @@ fn results_are_byte_identical_for_any_thread_count() {
 fn mc_summary_has_the_documented_fields_and_every_run_repeats_with_its_seed() {
     let dir = tmp();
     let out = dir.path().join("mc");
-    ok(&ekfslam(dir.path(), &["mc", "square", "--runs", "3", "--steps", "50", "--out", out.to_str().unwrap()]));
+    ok(&ekfslam(
+        dir.path(),
+        &[
+            "mc",
+            "square",
+            "--runs",
+            "3",
+            "--steps",
+            "50",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ));
     let s = json(&out.join("mc_summary.json"));
-    for key in ["runs", "confidence", "seeds", "dof", "bounds", "anees_pose", "anees_landmarks", "mean_nis", "fraction_in_bounds", "verdict", "version"] {
+    for key in [
+        "runs",
+        "confidence",
+        "seeds",
+        "dof",
+        "bounds",
+        "anees_pose",
+        "anees_landmarks",
+        "mean_nis",
+        "fraction_in_bounds",
+        "verdict",
+        "version",
+    ] {
         assert!(!s[key].is_null(), "{key} missing in {s:#}");
     }
     assert_eq!(s["dof"], 3);
     let (lo, hi) = average_bounds(9.0, 3, 0.95);
     assert_eq!(s["bounds"][0].as_f64().unwrap(), lo);
     assert_eq!(s["bounds"][1].as_f64().unwrap(), hi);
-    assert!(json(&out.join("mc_timing.json"))["runs_per_second"].as_f64().unwrap() > 0.0);
+    assert!(
+        json(&out.join("mc_timing.json"))["runs_per_second"]
+            .as_f64()
+            .unwrap()
+            > 0.0
+    );
     assert!(out.join("square-mc.rrd").exists());
     // A study of one run is that run: `ekfslam run --seed <seeds[0]>` gives the same pose NEES at every step.
     let one = dir.path().join("one");
-    ok(&ekfslam(dir.path(), &["mc", "square", "--runs", "1", "--steps", "50", "--no-record", "--out", one.to_str().unwrap()]));
-    let seed = json(&one.join("mc_summary.json"))["seeds"][0].as_u64().unwrap().to_string();
+    ok(&ekfslam(
+        dir.path(),
+        &[
+            "mc",
+            "square",
+            "--runs",
+            "1",
+            "--steps",
+            "50",
+            "--no-record",
+            "--out",
+            one.to_str().unwrap(),
+        ],
+    ));
+    let seed = json(&one.join("mc_summary.json"))["seeds"][0]
+        .as_u64()
+        .unwrap()
+        .to_string();
     let single = dir.path().join("single");
-    ok(&ekfslam(dir.path(), &["run", "square", "--steps", "50", "--seed", &seed, "--no-record", "--out", single.to_str().unwrap()]));
+    ok(&ekfslam(
+        dir.path(),
+        &[
+            "run",
+            "square",
+            "--steps",
+            "50",
+            "--seed",
+            &seed,
+            "--no-record",
+            "--out",
+            single.to_str().unwrap(),
+        ],
+    ));
     let column = |path: std::path::PathBuf, name: &str| -> Vec<String> {
         let mut r = csv::Reader::from_path(path).unwrap();
         let i = r.headers().unwrap().iter().position(|h| h == name).unwrap();
         r.records().map(|rec| rec.unwrap()[i].to_string()).collect()
     };
     let from_mc = column(one.join("mc_steps.csv"), "pose_mean");
-    let from_run: Vec<String> = column(single.join("steps.csv"), "pose_nees").into_iter().skip(1).collect();
+    let from_run: Vec<String> = column(single.join("steps.csv"), "pose_nees")
+        .into_iter()
+        .skip(1)
+        .collect();
     assert_eq!(from_mc.len(), 50);
     assert_eq!(from_mc, from_run);
 }
@@ -129,11 +266,22 @@ fn mc_summary_has_the_documented_fields_and_every_run_repeats_with_its_seed() {
 #[test]
 fn bounds_match_the_tabulated_values() {
     // references.md §3: two-sided 95 % bounds of the average pose NEES (3 dof) over M runs, and a 2-dof NIS.
-    let table = [(1usize, 0.216, 9.348), (25, 2.12, 4.03), (50, 2.36, 3.72), (100, 2.54, 3.50)];
+    let table = [
+        (1usize, 0.216, 9.348),
+        (25, 2.12, 4.03),
+        (50, 2.36, 3.72),
+        (100, 2.54, 3.50),
+    ];
     for (m, lo, hi) in table {
         let (l, h) = average_bounds(3.0 * m as f64, m, 0.95);
-        assert!((l - lo).abs() < 0.006 && (h - hi).abs() < 0.006, "M={m}: [{l}, {h}] vs [{lo}, {hi}]");
+        assert!(
+            (l - lo).abs() < 0.006 && (h - hi).abs() < 0.006,
+            "M={m}: [{l}, {h}] vs [{lo}, {hi}]"
+        );
     }
     let (l, h) = average_bounds(100.0, 50, 0.95);
-    assert!((l - 1.48).abs() < 0.006 && (h - 2.59).abs() < 0.006, "NIS M=50: [{l}, {h}]");
+    assert!(
+        (l - 1.48).abs() < 0.006 && (h - 2.59).abs() < 0.006,
+        "NIS M=50: [{l}, {h}]"
+    );
 }

@@ -5,12 +5,16 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
-use ekfslam_harness::{app, export, mc};
 use ekfslam_harness::recorder::Sink;
 use ekfslam_harness::scenario::Override;
+use ekfslam_harness::{app, export, mc};
 
 #[derive(Parser)]
-#[command(name = "ekfslam", version, about = "EKF-SLAM testbench: simulate, filter, measure and look (Rerun)")]
+#[command(
+    name = "ekfslam",
+    version,
+    about = "EKF-SLAM testbench: simulate, filter, measure and look (Rerun)"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -187,10 +191,18 @@ fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
         println!("wrote {}", f.display());
     }
     if let Some(rrd) = &outcome.rrd {
-        println!("wrote {} — open it with `rerun {}`", rrd.display(), rrd.display());
+        println!(
+            "wrote {} — open it with `rerun {}`",
+            rrd.display(),
+            rrd.display()
+        );
     }
     let consistent = outcome.summary.verdict == mc::Verdict::Consistent;
-    Ok(if args.check && !consistent { ExitCode::from(1) } else { ExitCode::SUCCESS })
+    Ok(if args.check && !consistent {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    })
 }
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {
@@ -198,10 +210,20 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
         ExportFormat::Utias => export::Format::Utias,
         ExportFormat::Freiburg => export::Format::Freiburg,
     };
-    let o = export::export(&args.scenario, args.seed, args.steps, &args.sets, format, &args.out)?;
+    let o = export::export(
+        &args.scenario,
+        args.seed,
+        args.steps,
+        &args.sets,
+        format,
+        &args.out,
+    )?;
     println!("exported {} steps, {} sightings", o.steps, o.sightings);
     if o.skipped_without_id > 0 {
-        println!("left out {} detections without an id (clutter or anonymous): the format cannot carry them", o.skipped_without_id);
+        println!(
+            "left out {} detections without an id (clutter or anonymous): the format cannot carry them",
+            o.skipped_without_id
+        );
     }
     for f in &o.files {
         println!("wrote {}", f.display());
@@ -230,7 +252,11 @@ fn validate(files: &[PathBuf]) -> ExitCode {
             }
         }
     }
-    if failed { ExitCode::from(2) } else { ExitCode::SUCCESS }
+    if failed {
+        ExitCode::from(2)
+    } else {
+        ExitCode::SUCCESS
+    }
 }
 
 fn run(args: RunArgs) -> anyhow::Result<()> {
@@ -246,7 +272,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     };
     let interactive = std::io::stderr().is_terminal();
     let progress = |k: u64| {
-        if k % 100 == 0 {
+        if k.is_multiple_of(100) {
             eprint!("\rstep {k}");
         }
     };
@@ -259,7 +285,11 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         println!("wrote {}", f.display());
     }
     if let Some(rrd) = &outcome.rrd {
-        println!("wrote {} — open it with `rerun {}` (viewer: `pip install rerun-sdk==0.36.3`)", rrd.display(), rrd.display());
+        println!(
+            "wrote {} — open it with `rerun {}` (viewer: `pip install rerun-sdk==0.36.3`)",
+            rrd.display(),
+            rrd.display()
+        );
     }
     Ok(())
 }

@@ -18,7 +18,10 @@ pub const VERSION: &str = env!("CARGO_PKG_VERSION");
 pub const BUILTINS: &[(&str, &str)] = &[
     ("square", include_str!("../../../scenarios/square.toml")),
     ("octagon", include_str!("../../../scenarios/octagon.toml")),
-    ("loop_closure", include_str!("../../../scenarios/loop_closure.toml")),
+    (
+        "loop_closure",
+        include_str!("../../../scenarios/loop_closure.toml"),
+    ),
     ("freiburg", include_str!("../../../scenarios/freiburg.toml")),
 ];
 
@@ -42,15 +45,14 @@ pub enum AppError {
 
 /// Reads a scenario from a file, or a built-in one by name when no such file exists.
 pub fn scenario_source(arg: &Path) -> Result<ScenarioSource, ScenarioError> {
-    if !arg.exists() {
-        if let Some((name, text)) = BUILTINS.iter().find(|(n, _)| Path::new(n) == arg) {
-            return Ok(ScenarioSource {
-                name: format!("{name} (built-in)"),
-                // Data files of built-ins are found in the source tree's `scenarios/`.
-                base_dir: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios")),
-                text: (*text).to_string(),
-            });
-        }
+    let builtin = BUILTINS.iter().find(|(n, _)| Path::new(n) == arg);
+    if let (false, Some((name, text))) = (arg.exists(), builtin) {
+        return Ok(ScenarioSource {
+            name: format!("{name} (built-in)"),
+            // Data files of built-ins are found in the source tree's `scenarios/`.
+            base_dir: PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios")),
+            text: (*text).to_string(),
+        });
     }
     ScenarioSource::read(arg)
 }
@@ -65,10 +67,16 @@ pub fn load_scenario(
     let source = scenario_source(arg)?;
     let mut overrides = Vec::new();
     if let Some(s) = seed {
-        overrides.push(Override { key: "seed".into(), value: s.to_string() });
+        overrides.push(Override {
+            key: "seed".into(),
+            value: s.to_string(),
+        });
     }
     if let Some(n) = steps {
-        overrides.push(Override { key: "steps".into(), value: n.to_string() });
+        overrides.push(Override {
+            key: "steps".into(),
+            value: n.to_string(),
+        });
     }
     overrides.extend_from_slice(sets);
     scenario::load(&source, &overrides)
@@ -84,7 +92,10 @@ pub fn make_source(s: &Scenario, seed: u64) -> Result<Box<dyn Source>, SourceErr
 
 /// A set-up error, named after the scenario it came from.
 pub fn setup_error(scenario: &Path, error: SourceError) -> AppError {
-    AppError::Setup { file: scenario.display().to_string(), error }
+    AppError::Setup {
+        file: scenario.display().to_string(),
+        error,
+    }
 }
 
 /// Checks scenario files: one result per file.
@@ -94,7 +105,11 @@ pub fn validate(paths: &[PathBuf]) -> Vec<(PathBuf, Result<(), AppError>)> {
         .map(|p| {
             let r = load_scenario(p, None, None, &[])
                 .map_err(AppError::from)
-                .and_then(|s| make_source(&s, s.seed).map(|_| ()).map_err(|e| setup_error(p, e)));
+                .and_then(|s| {
+                    make_source(&s, s.seed)
+                        .map(|_| ())
+                        .map_err(|e| setup_error(p, e))
+                });
             (p.clone(), r)
         })
         .collect()
@@ -174,15 +189,27 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
         output::create_dir(dir)?;
     }
     let mut recorder = match &sink {
-        Some(sink) => Some(rec::Recorder::open("ekfslam", &format!("{}-seed{}", s.name, s.seed), sink)?),
+        Some(sink) => Some(rec::Recorder::open(
+            "ekfslam",
+            &format!("{}-seed{}", s.name, s.seed),
+            sink,
+        )?),
         None => None,
     };
     let result = runner::run(
         &s,
         source.as_mut(),
-        RunOptions { max_steps: s.steps, recorder: recorder.as_mut(), progress },
+        RunOptions {
+            max_steps: s.steps,
+            recorder: recorder.as_mut(),
+            progress,
+        },
     )?;
-    let totals = result.metrics.totals().cloned().expect("the runner finishes its metrics");
+    let totals = result
+        .metrics
+        .totals()
+        .cloned()
+        .expect("the runner finishes its metrics");
     let summary = Summary {
         scenario: s.name.clone(),
         seed: s.seed,
@@ -194,13 +221,19 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
     let timing = TimingReport::new(&result.timing, recorder.is_some());
     let mut files = Vec::new();
     if let Some(dir) = &req.out {
-        let write = |name: &str, f: &dyn Fn(&Path) -> Result<(), OutputError>| -> Result<PathBuf, OutputError> {
+        let write = |name: &str,
+                     f: &dyn Fn(&Path) -> Result<(), OutputError>|
+         -> Result<PathBuf, OutputError> {
             let p = dir.join(name);
             f(&p)?;
             Ok(p)
         };
-        files.push(write("scenario.toml", &|p| output::write_atomic(p, s.to_toml().as_bytes()))?);
-        files.push(write("steps.csv", &|p| output::write_csv(p, &result.metrics.rows))?);
+        files.push(write("scenario.toml", &|p| {
+            output::write_atomic(p, s.to_toml().as_bytes())
+        })?);
+        files.push(write("steps.csv", &|p| {
+            output::write_csv(p, &result.metrics.rows)
+        })?);
         files.push(write("summary.json", &|p| output::write_json(p, &summary))?);
         files.push(write("timing.json", &|p| output::write_json(p, &timing))?);
     }
@@ -208,7 +241,12 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
         Some(r) => r.finish()?,
         None => None,
     };
-    Ok(RunOutcome { summary, timing, rrd, files })
+    Ok(RunOutcome {
+        summary,
+        timing,
+        rrd,
+        files,
+    })
 }
 
 fn source_name(s: &Scenario) -> &'static str {
@@ -225,13 +263,17 @@ pub fn format_summary(s: &Summary, t: &TimingReport) -> String {
     let t_ = &s.totals;
     let mut out = String::new();
     let mut line = |k: &str, v: String| out.push_str(&format!("  {k:<28} {v}\n"));
-    line("scenario", format!("{} (seed {}, {})", s.scenario, s.seed, s.source));
+    line(
+        "scenario",
+        format!("{} (seed {}, {})", s.scenario, s.seed, s.source),
+    );
     line("steps", t_.steps.to_string());
     line("pose RMSE", f(t_.pose_rmse_m, " m"));
     line("heading RMSE", f(t_.heading_rmse_rad, " rad"));
     line(
         "landmark MAE (x, y)",
-        t_.landmark_mae_m.map_or("—".into(), |[x, y]| format!("({x:.4}, {y:.4}) m")),
+        t_.landmark_mae_m
+            .map_or("—".into(), |[x, y]| format!("({x:.4}, {y:.4}) m")),
     );
     line("landmark RMSE", f(t_.landmark_rmse_m, " m"));
     line("landmarks mapped", t_.landmarks_mapped.to_string());
@@ -239,10 +281,16 @@ pub fn format_summary(s: &Summary, t: &TimingReport) -> String {
     line("mean pose NEES", f(t_.mean_pose_nees, ""));
     line("mean NIS (2 dof)", f(t_.mean_nis, ""));
     line("observations used", t_.observations_used.to_string());
-    line("observations rejected", t_.observations_rejected.to_string());
+    line(
+        "observations rejected",
+        t_.observations_rejected.to_string(),
+    );
     line("steps with a bump", t_.bumps.to_string());
     if !s.dataset_notes.is_empty() {
-        line("data-set notes", format!("{} (listed in summary.json)", s.dataset_notes.len()));
+        line(
+            "data-set notes",
+            format!("{} (listed in summary.json)", s.dataset_notes.len()),
+        );
     }
     line(
         "time per step",

@@ -29,13 +29,24 @@ pub struct FreiburgSource {
 
 impl FreiburgSource {
     pub fn open(d: &Dataset) -> Result<Self, SourceError> {
-        let path = d.sensor_data.as_deref().ok_or_else(|| SourceError::Invalid("dataset.sensor_data is missing".into()))?;
+        let path = d
+            .sensor_data
+            .as_deref()
+            .ok_or_else(|| SourceError::Invalid("dataset.sensor_data is missing".into()))?;
         let log = freiburg::read_sensor_data(path)?;
         let truth = match &d.world {
-            Some(w) => freiburg::read_world(w)?.iter().map(|l| (u64::from(l.id), [l.x, l.y])).collect(),
+            Some(w) => freiburg::read_world(w)?
+                .iter()
+                .map(|l| (u64::from(l.id), [l.x, l.y]))
+                .collect(),
             None => BTreeMap::new(),
         };
-        Ok(Self { steps: log.steps.into_iter(), truth, warnings: log.warnings, k: 0 })
+        Ok(Self {
+            steps: log.steps.into_iter(),
+            truth,
+            warnings: log.warnings,
+            k: 0,
+        })
     }
 }
 
@@ -53,13 +64,20 @@ impl Source for FreiburgSource {
         Some(StepInput {
             // The format has no time stamps: one step per odometry record.
             time: self.k as f64,
-            control: ekf::Control::Odometry { rot1: o.rot1, trans: o.trans, rot2: o.rot2 },
+            control: ekf::Control::Odometry {
+                rot1: o.rot1,
+                trans: o.trans,
+                rot2: o.rot2,
+            },
             sightings: step
                 .sightings
                 .iter()
                 .map(|s| Sighting {
                     id: Some(u64::from(s.id)),
-                    z: ekf::Measurement::RangeBearing { range: s.range, bearing: s.bearing },
+                    z: ekf::Measurement::RangeBearing {
+                        range: s.range,
+                        bearing: s.bearing,
+                    },
                     truth: None,
                 })
                 .collect(),
@@ -90,7 +108,10 @@ pub struct UtiasSource {
 
 impl UtiasSource {
     pub fn open(_s: &Scenario, d: &Dataset) -> Result<Self, SourceError> {
-        let dir = d.dir.as_deref().ok_or_else(|| SourceError::Invalid("dataset.dir is missing".into()))?;
+        let dir = d
+            .dir
+            .as_deref()
+            .ok_or_else(|| SourceError::Invalid("dataset.dir is missing".into()))?;
         let log = utias::read(dir, d.robot)?;
         Self::from_log(log, d.initial_pose_from_groundtruth)
     }
@@ -101,7 +122,11 @@ impl UtiasSource {
         let mut warnings = log.warnings.clone();
         warnings.extend(replay.warnings.iter().cloned());
         let groundtruth = log.groundtruth.clone().unwrap_or_default();
-        let truth = log.landmarks.iter().map(|l| (u64::from(l.subject), [l.x, l.y])).collect();
+        let truth = log
+            .landmarks
+            .iter()
+            .map(|l| (u64::from(l.subject), [l.x, l.y]))
+            .collect();
         let t0 = replay.steps.first().map(|s| s.time - s.dt);
         let initial = t0.and_then(|t| interpolate(&groundtruth, t));
         if start_from_truth && initial.is_none() {
@@ -114,7 +139,15 @@ impl UtiasSource {
             replay.skipped_unknown_barcodes,
             replay.skipped_before_first_odometry,
         );
-        Ok(Self { steps: replay.steps.into_iter(), groundtruth, truth, warnings, initial, start_from_truth, skipped })
+        Ok(Self {
+            steps: replay.steps.into_iter(),
+            groundtruth,
+            truth,
+            warnings,
+            initial,
+            start_from_truth,
+            skipped,
+        })
     }
 }
 
@@ -123,7 +156,11 @@ impl Source for UtiasSource {
         self.initial
     }
     fn initial_pose(&self) -> Option<[f64; 3]> {
-        if self.start_from_truth { self.initial } else { None }
+        if self.start_from_truth {
+            self.initial
+        } else {
+            None
+        }
     }
     fn true_landmarks(&self) -> &BTreeMap<u64, [f64; 2]> {
         &self.truth
@@ -132,13 +169,20 @@ impl Source for UtiasSource {
         let step = self.steps.next()?;
         Some(StepInput {
             time: step.time,
-            control: ekf::Control::Velocity { v: step.v, omega: step.omega, dt: step.dt },
+            control: ekf::Control::Velocity {
+                v: step.v,
+                omega: step.omega,
+                dt: step.dt,
+            },
             sightings: step
                 .sightings
                 .iter()
                 .map(|s| Sighting {
                     id: Some(u64::from(s.subject)),
-                    z: ekf::Measurement::RangeBearing { range: s.range, bearing: s.bearing },
+                    z: ekf::Measurement::RangeBearing {
+                        range: s.range,
+                        bearing: s.bearing,
+                    },
                     truth: Some(ekfslam_sim::DetectionSource::Landmark(s.subject)),
                 })
                 .collect(),
@@ -154,10 +198,21 @@ impl Source for UtiasSource {
         let mut notes: Vec<String> = self.warnings.iter().map(ToString::to_string).collect();
         let counts = [
             (self.skipped.0, "measurements of other robots skipped"),
-            (self.skipped.1, "measurements with an unknown barcode skipped"),
-            (self.skipped.2, "measurements before the first odometry row skipped"),
+            (
+                self.skipped.1,
+                "measurements with an unknown barcode skipped",
+            ),
+            (
+                self.skipped.2,
+                "measurements before the first odometry row skipped",
+            ),
         ];
-        notes.extend(counts.iter().filter(|(n, _)| *n > 0).map(|(n, what)| format!("{n} {what}")));
+        notes.extend(
+            counts
+                .iter()
+                .filter(|(n, _)| *n > 0)
+                .map(|(n, what)| format!("{n} {what}")),
+        );
         notes
     }
 }
@@ -172,7 +227,11 @@ fn interpolate(truth: &[utias::PoseRow], t: f64) -> Option<[f64; 3]> {
     let a = truth.get(i.checked_sub(1)?)?;
     let w = (t - a.time) / (b.time - a.time);
     let dth = ekf::wrap_angle(b.theta - a.theta);
-    Some([a.x + w * (b.x - a.x), a.y + w * (b.y - a.y), ekf::wrap_angle(a.theta + w * dth)])
+    Some([
+        a.x + w * (b.x - a.x),
+        a.y + w * (b.y - a.y),
+        ekf::wrap_angle(a.theta + w * dth),
+    ])
 }
 
 /// A viewer frame around the landmarks (recorded data has no walls).

@@ -69,14 +69,37 @@ pub struct Capture {
 /// Runs a simulated scenario and keeps its steps.
 pub fn capture(s: &Scenario) -> Result<Capture, AppError> {
     if s.dataset.is_some() {
-        return Err(SourceError::Invalid("export writes simulated runs; this scenario replays a data set".into()).into());
+        return Err(SourceError::Invalid(
+            "export writes simulated runs; this scenario replays a data set".into(),
+        )
+        .into());
     }
     let mut inner = app::make_source(s, s.seed)?;
     let initial_truth = inner.initial_truth();
-    let landmarks = inner.true_landmarks().iter().map(|(k, v)| (*k, *v)).collect();
-    let mut tee = Tee { inner: inner.as_mut(), steps: Vec::new() };
-    let result = runner::run(s, &mut tee, RunOptions { max_steps: s.steps, recorder: None, progress: None })?;
-    Ok(Capture { steps: tee.steps, initial_truth, landmarks, result })
+    let landmarks = inner
+        .true_landmarks()
+        .iter()
+        .map(|(k, v)| (*k, *v))
+        .collect();
+    let mut tee = Tee {
+        inner: inner.as_mut(),
+        steps: Vec::new(),
+    };
+    let result = runner::run(
+        s,
+        &mut tee,
+        RunOptions {
+            max_steps: s.steps,
+            recorder: None,
+            progress: None,
+        },
+    )?;
+    Ok(Capture {
+        steps: tee.steps,
+        initial_truth,
+        landmarks,
+        result,
+    })
 }
 
 /// Runs the scenario and writes it in `format` into `out`.
@@ -91,13 +114,23 @@ pub fn export(
     let s = app::load_scenario(scenario, seed, steps, sets)?;
     let c = capture(&s)?;
     crate::output::create_dir(out)?;
-    let skipped_without_id = c.steps.iter().flat_map(|st| &st.sightings).filter(|x| x.id.is_none()).count();
+    let skipped_without_id = c
+        .steps
+        .iter()
+        .flat_map(|st| &st.sightings)
+        .filter(|x| x.id.is_none())
+        .count();
     let sightings = c.steps.iter().flat_map(|st| &st.sightings).count() - skipped_without_id;
     let files = match format {
         Format::Utias => write_utias(&c.steps, c.initial_truth, &c.landmarks, out)?,
         Format::Freiburg => write_freiburg(&c.steps, &c.landmarks, out)?,
     };
-    Ok(ExportOutcome { files, steps: c.steps.len(), sightings, skipped_without_id })
+    Ok(ExportOutcome {
+        files,
+        steps: c.steps.len(),
+        sightings,
+        skipped_without_id,
+    })
 }
 
 fn range_bearing(z: &ekf::Measurement) -> Result<(f64, f64), SourceError> {
@@ -113,7 +146,11 @@ fn subject(id: u64) -> Result<u32, SourceError> {
     u32::try_from(id)
         .ok()
         .and_then(|id| id.checked_add(UTIAS_SUBJECT_OFFSET))
-        .ok_or_else(|| SourceError::Invalid(format!("landmark id {id} does not fit a UTIAS subject number")))
+        .ok_or_else(|| {
+            SourceError::Invalid(format!(
+                "landmark id {id} does not fit a UTIAS subject number"
+            ))
+        })
 }
 
 /// UTIAS: odometry row k at t_k = k·dt holds the control over [t_k, t_{k+1}); measurements are stamped with the time
@@ -128,32 +165,70 @@ pub fn write_utias(
     let mut measurements = Vec::new();
     let mut groundtruth = Vec::new();
     if let Some([x, y, theta]) = initial {
-        groundtruth.push(utias::PoseRow { time: 0.0, x, y, theta });
+        groundtruth.push(utias::PoseRow {
+            time: 0.0,
+            x,
+            y,
+            theta,
+        });
     }
     let mut t_prev = 0.0;
     for st in steps {
         let ekf::Control::Velocity { v, omega, .. } = st.control else {
-            return Err(SourceError::Invalid("a simulated run is driven by velocity controls".into()).into());
+            return Err(SourceError::Invalid(
+                "a simulated run is driven by velocity controls".into(),
+            )
+            .into());
         };
-        odometry.push(utias::OdometryRow { time: t_prev, v, omega });
+        odometry.push(utias::OdometryRow {
+            time: t_prev,
+            v,
+            omega,
+        });
         for x in st.sightings.iter() {
             let Some(id) = x.id else { continue };
             let (range, bearing) = range_bearing(&x.z)?;
             let barcode = subject(id)? + UTIAS_BARCODE_OFFSET;
-            measurements.push(utias::MeasurementRow { time: st.time, barcode, range, bearing });
+            measurements.push(utias::MeasurementRow {
+                time: st.time,
+                barcode,
+                range,
+                bearing,
+            });
         }
         if let Some([x, y, theta]) = st.true_pose {
-            groundtruth.push(utias::PoseRow { time: st.time, x, y, theta });
+            groundtruth.push(utias::PoseRow {
+                time: st.time,
+                x,
+                y,
+                theta,
+            });
         }
         t_prev = st.time;
     }
-    odometry.push(utias::OdometryRow { time: t_prev, v: 0.0, omega: 0.0 });
+    odometry.push(utias::OdometryRow {
+        time: t_prev,
+        v: 0.0,
+        omega: 0.0,
+    });
     let mut landmark_rows = Vec::new();
-    let mut barcodes = vec![utias::BarcodeRow { subject: UTIAS_ROBOT, barcode: UTIAS_BARCODE_OFFSET + UTIAS_ROBOT }];
+    let mut barcodes = vec![utias::BarcodeRow {
+        subject: UTIAS_ROBOT,
+        barcode: UTIAS_BARCODE_OFFSET + UTIAS_ROBOT,
+    }];
     for (id, p) in landmarks {
         let subject = subject(*id)?;
-        landmark_rows.push(utias::LandmarkRow { subject, x: p[0], y: p[1], sigma_x: 0.0, sigma_y: 0.0 });
-        barcodes.push(utias::BarcodeRow { subject, barcode: subject + UTIAS_BARCODE_OFFSET });
+        landmark_rows.push(utias::LandmarkRow {
+            subject,
+            x: p[0],
+            y: p[1],
+            sigma_x: 0.0,
+            sigma_y: 0.0,
+        });
+        barcodes.push(utias::BarcodeRow {
+            subject,
+            barcode: subject + UTIAS_BARCODE_OFFSET,
+        });
     }
     let log = utias::Log {
         robot: UTIAS_ROBOT,
@@ -168,7 +243,10 @@ pub fn write_utias(
     Ok(["Odometry", "Measurement", "Groundtruth"]
         .iter()
         .map(|f| out.join(format!("Robot{UTIAS_ROBOT}_{f}.dat")))
-        .chain([out.join("Landmark_Groundtruth.dat"), out.join("Barcodes.dat")])
+        .chain([
+            out.join("Landmark_Groundtruth.dat"),
+            out.join("Barcodes.dat"),
+        ])
         .collect())
 }
 
@@ -178,32 +256,65 @@ pub fn arc_to_odometry(v: f64, omega: f64, dt: f64) -> freiburg::Odometry {
     let dth = omega * dt;
     // Chord of the arc in the start frame: length 2 (v/ω) sin(ω dt / 2) at angle ω dt / 2 (straight line as ω → 0).
     let half = 0.5 * dth;
-    let chord = if half.abs() < 1e-9 { v * dt * (1.0 - half * half / 6.0) } else { 2.0 * v / omega * half.sin() };
-    let (rot1, trans) = if chord >= 0.0 { (half, chord) } else { (ekf::wrap_angle(half + std::f64::consts::PI), -chord) };
+    let chord = if half.abs() < 1e-9 {
+        v * dt * (1.0 - half * half / 6.0)
+    } else {
+        2.0 * v / omega * half.sin()
+    };
+    let (rot1, trans) = if chord >= 0.0 {
+        (half, chord)
+    } else {
+        (ekf::wrap_angle(half + std::f64::consts::PI), -chord)
+    };
     let rot1 = if trans == 0.0 { 0.0 } else { rot1 };
-    freiburg::Odometry { rot1, trans, rot2: ekf::wrap_angle(dth - rot1) }
+    freiburg::Odometry {
+        rot1,
+        trans,
+        rot2: ekf::wrap_angle(dth - rot1),
+    }
 }
 
-pub fn write_freiburg(steps: &[StepInput], landmarks: &[(u64, [f64; 2])], out: &Path) -> Result<Vec<PathBuf>, AppError> {
+pub fn write_freiburg(
+    steps: &[StepInput],
+    landmarks: &[(u64, [f64; 2])],
+    out: &Path,
+) -> Result<Vec<PathBuf>, AppError> {
     let mut records = Vec::new();
     for st in steps {
         let ekf::Control::Velocity { v, omega, dt } = st.control else {
-            return Err(SourceError::Invalid("a simulated run is driven by velocity controls".into()).into());
+            return Err(SourceError::Invalid(
+                "a simulated run is driven by velocity controls".into(),
+            )
+            .into());
         };
         let mut sightings = Vec::new();
         for x in &st.sightings {
             let Some(id) = x.id else { continue };
             let (range, bearing) = range_bearing(&x.z)?;
-            let id = u32::try_from(id).map_err(|_| SourceError::Invalid(format!("landmark id {id} is too large")))?;
-            sightings.push(freiburg::Sighting { id, range, bearing, line: 0 });
+            let id = u32::try_from(id)
+                .map_err(|_| SourceError::Invalid(format!("landmark id {id} is too large")))?;
+            sightings.push(freiburg::Sighting {
+                id,
+                range,
+                bearing,
+                line: 0,
+            });
         }
-        records.push(freiburg::Step { odometry: arc_to_odometry(v, omega, dt), sightings, line: 0 });
+        records.push(freiburg::Step {
+            odometry: arc_to_odometry(v, omega, dt),
+            sightings,
+            line: 0,
+        });
     }
     let world: Vec<freiburg::Landmark> = landmarks
         .iter()
         .map(|(id, p)| {
             u32::try_from(*id)
-                .map(|id| freiburg::Landmark { id, x: p[0], y: p[1] })
+                .map(|id| freiburg::Landmark {
+                    id,
+                    x: p[0],
+                    y: p[1],
+                })
                 .map_err(|_| SourceError::Invalid(format!("landmark id {id} is too large")))
         })
         .collect::<Result<_, _>>()?;

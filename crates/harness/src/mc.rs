@@ -229,15 +229,32 @@ struct RunTrace {
 
 fn run_one(s: &Scenario, seed: u64) -> Result<RunTrace, AppError> {
     let mut source = app::make_source(s, seed)?;
-    let r = runner::run(s, source.as_mut(), RunOptions { max_steps: s.steps, recorder: None, progress: None })?;
+    let r = runner::run(
+        s,
+        source.as_mut(),
+        RunOptions {
+            max_steps: s.steps,
+            recorder: None,
+            progress: None,
+        },
+    )?;
     let truth = r.metrics.truth();
     let totals = r.metrics.totals().expect("the runner finishes its metrics");
     let landmark_abs = totals
         .landmarks
         .iter()
-        .filter_map(|l| truth.get(&l.id).map(|t| [(l.x - t[0]).abs(), (l.y - t[1]).abs()]))
+        .filter_map(|l| {
+            truth
+                .get(&l.id)
+                .map(|t| [(l.x - t[0]).abs(), (l.y - t[1]).abs()])
+        })
         .collect();
-    Ok(RunTrace { seed, bumped: totals.bumps > 0, rows: r.metrics.rows, landmark_abs })
+    Ok(RunTrace {
+        seed,
+        bumped: totals.bumps > 0,
+        rows: r.metrics.rows,
+        landmark_abs,
+    })
 }
 
 /// Runs the Monte-Carlo study.
@@ -246,12 +263,18 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
     let base = s.seed;
     let seeds: Vec<u64> = (0..req.runs).map(|i| run_seed(base, i)).collect();
     // Fail early (before any thread starts or file is written) if the scenario cannot be set up.
-    app::make_source(&s, seeds.first().copied().unwrap_or(base)).map_err(|e| app::setup_error(&req.scenario, e))?;
+    app::make_source(&s, seeds.first().copied().unwrap_or(base))
+        .map_err(|e| app::setup_error(&req.scenario, e))?;
 
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(req.threads.unwrap_or(0))
         .build()
-        .map_err(|e| AppError::Output(output::OutputError { path: PathBuf::new(), message: e.to_string() }))?;
+        .map_err(|e| {
+            AppError::Output(output::OutputError {
+                path: PathBuf::new(),
+                message: e.to_string(),
+            })
+        })?;
     let bar = progress_bar(req.runs as u64, req.progress);
     let started = Instant::now();
     // Collecting an indexed parallel iterator keeps run-index order: the reduction below is the same for any
@@ -307,7 +330,12 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
         output::write_json(&p, &timing)?;
         files.push(p);
     }
-    Ok(McOutcome { summary, timing, files, rrd })
+    Ok(McOutcome {
+        summary,
+        timing,
+        files,
+        rrd,
+    })
 }
 
 fn progress_bar(len: u64, show: bool) -> indicatif::ProgressBar {
@@ -315,8 +343,9 @@ fn progress_bar(len: u64, show: bool) -> indicatif::ProgressBar {
         return indicatif::ProgressBar::hidden();
     }
     let bar = indicatif::ProgressBar::new(len);
-    let style = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}")
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    let style =
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
     bar
 }
@@ -331,11 +360,22 @@ struct StepTable {
 
 impl StepTable {
     fn new(traces: &[RunTrace], confidence: f64) -> Self {
-        let last = traces.iter().filter_map(|t| t.rows.last().map(|r| r.step)).max().unwrap_or(0);
-        let mut table = Self { steps: Vec::new(), runs: Vec::new(), stats: Vec::new(), rmse: Vec::new() };
+        let last = traces
+            .iter()
+            .filter_map(|t| t.rows.last().map(|r| r.step))
+            .max()
+            .unwrap_or(0);
+        let mut table = Self {
+            steps: Vec::new(),
+            runs: Vec::new(),
+            stats: Vec::new(),
+            rmse: Vec::new(),
+        };
         for k in 1..=last {
-            let rows: Vec<&StepRow> =
-                traces.iter().filter_map(|t| t.rows.get(k as usize).filter(|r| r.step == k)).collect();
+            let rows: Vec<&StepRow> = traces
+                .iter()
+                .filter_map(|t| t.rows.get(k as usize).filter(|r| r.step == k))
+                .collect();
             let stats = Statistic::ALL.map(|st| {
                 let (mut sum, mut dof, mut m) = (0.0, 0, 0);
                 for r in &rows {
@@ -349,10 +389,17 @@ impl StepTable {
                     return StepStat::default();
                 }
                 let (lo, hi) = ekf::nees::average_bounds(dof as f64, m, confidence);
-                StepStat { runs: m, mean: Some(sum / m as f64), dof, lo: Some(lo), hi: Some(hi) }
+                StepStat {
+                    runs: m,
+                    mean: Some(sum / m as f64),
+                    dof,
+                    lo: Some(lo),
+                    hi: Some(hi),
+                }
             });
             let rms = |v: Vec<f64>| {
-                (!v.is_empty()).then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt())
+                (!v.is_empty())
+                    .then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt())
             };
             table.steps.push(k);
             table.runs.push(rows.len());
@@ -367,7 +414,10 @@ impl StepTable {
 
     fn column(&self, st: Statistic) -> impl Iterator<Item = (u64, &StepStat)> {
         let i = Statistic::ALL.iter().position(|s| *s == st).unwrap_or(0);
-        self.steps.iter().copied().zip(self.stats.iter().map(move |s| &s[i]))
+        self.steps
+            .iter()
+            .copied()
+            .zip(self.stats.iter().map(move |s| &s[i]))
     }
 
     fn judge(&self, st: Statistic, confidence: f64) -> StatSummary {
@@ -377,7 +427,10 @@ impl StepTable {
             .collect();
         let n = judged.len();
         let frac = |c: usize| (n > 0).then(|| c as f64 / n as f64);
-        let inside = judged.iter().filter(|(_, m, lo, hi, _)| m >= lo && m <= hi).count();
+        let inside = judged
+            .iter()
+            .filter(|(_, m, lo, hi, _)| m >= lo && m <= hi)
+            .count();
         let above = judged.iter().filter(|(_, m, _, hi, _)| m > hi).count();
         let below = judged.iter().filter(|(_, m, lo, _, _)| m < lo).count();
         let mut stays_above_from_step = None;
@@ -449,8 +502,15 @@ fn summarise(
     traces: &[RunTrace],
     table: &StepTable,
 ) -> McSummary {
-    let statistics: Vec<StatSummary> = Statistic::ALL.iter().map(|st| table.judge(*st, req.confidence)).collect();
-    let judged: Vec<Verdict> = statistics.iter().map(|s| s.verdict).filter(|v| *v != Verdict::NoData).collect();
+    let statistics: Vec<StatSummary> = Statistic::ALL
+        .iter()
+        .map(|st| table.judge(*st, req.confidence))
+        .collect();
+    let judged: Vec<Verdict> = statistics
+        .iter()
+        .map(|s| s.verdict)
+        .filter(|v| *v != Verdict::NoData)
+        .collect();
     let verdict = if judged.is_empty() {
         Verdict::NoData
     } else if judged.iter().all(|v| *v == Verdict::Consistent) {
@@ -460,16 +520,26 @@ fn summarise(
     } else {
         Verdict::Pessimistic
     };
-    let get = |st: Statistic| &statistics[Statistic::ALL.iter().position(|s| *s == st).unwrap_or(0)];
+    let get =
+        |st: Statistic| &statistics[Statistic::ALL.iter().position(|s| *s == st).unwrap_or(0)];
     let all_rows = || traces.iter().flat_map(|t| t.rows.iter().skip(1));
-    let rms = |v: Vec<f64>| (!v.is_empty()).then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt());
-    let abs: Vec<[f64; 2]> = traces.iter().flat_map(|t| t.landmark_abs.iter().copied()).collect();
+    let rms = |v: Vec<f64>| {
+        (!v.is_empty()).then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt())
+    };
+    let abs: Vec<[f64; 2]> = traces
+        .iter()
+        .flat_map(|t| t.landmark_abs.iter().copied())
+        .collect();
     let mae = (!abs.is_empty()).then(|| {
         let n = abs.len() as f64;
-        [abs.iter().map(|a| a[0]).sum::<f64>() / n, abs.iter().map(|a| a[1]).sum::<f64>() / n]
+        [
+            abs.iter().map(|a| a[0]).sum::<f64>() / n,
+            abs.iter().map(|a| a[1]).sum::<f64>() / n,
+        ]
     });
     let bumped_seeds: Vec<u64> = traces.iter().filter(|t| t.bumped).map(|t| t.seed).collect();
-    let (lo, hi) = ekf::nees::average_bounds(3.0 * req.runs as f64, req.runs.max(1), req.confidence);
+    let (lo, hi) =
+        ekf::nees::average_bounds(3.0 * req.runs as f64, req.runs.max(1), req.confidence);
     McSummary {
         scenario: s.name.clone(),
         runs: req.runs,
@@ -509,20 +579,39 @@ fn record(
         // Map NEES and NIS change dof as the map grows: they are shown per dof, so one axis fits the whole run.
         let triples: Vec<Option<(f64, f64, f64)>> = table
             .column(st)
-            .map(|(_, v)| if per_dof { v.per_dof() } else { Some((v.mean?, v.lo?, v.hi?)) })
+            .map(|(_, v)| {
+                if per_dof {
+                    v.per_dof()
+                } else {
+                    Some((v.mean?, v.lo?, v.hi?))
+                }
+            })
             .collect();
         let mean: Vec<Option<f64>> = triples.iter().map(|t| t.map(|t| t.0)).collect();
         let lo: Vec<Option<f64>> = triples.iter().map(|t| t.map(|t| t.1)).collect();
         let hi: Vec<Option<f64>> = triples.iter().map(|t| t.map(|t| t.2)).collect();
-        let name = if per_dof { format!("{}_per_dof", st.name()) } else { st.name().to_string() };
-        r.log_mc_series(&rec::McSeries { name: &name, steps: &table.steps, mean: &mean, lo: &lo, hi: &hi })?;
+        let name = if per_dof {
+            format!("{}_per_dof", st.name())
+        } else {
+            st.name().to_string()
+        };
+        r.log_mc_series(&rec::McSeries {
+            name: &name,
+            steps: &table.steps,
+            mean: &mean,
+            lo: &lo,
+            hi: &hi,
+        })?;
         for (i, t) in traces.iter().take(5).enumerate() {
             let steps: Vec<u64> = t.rows.iter().skip(1).map(|r| r.step).collect();
             let values: Vec<Option<f64>> = t
                 .rows
                 .iter()
                 .skip(1)
-                .map(|r| st.of(r).map(|(v, d)| if per_dof { v / d as f64 } else { v }))
+                .map(|r| {
+                    st.of(r)
+                        .map(|(v, d)| if per_dof { v / d as f64 } else { v })
+                })
                 .collect();
             r.log_mc_run(&name, i, &steps, &values)?;
         }
@@ -530,7 +619,15 @@ fn record(
     // Run 0 again with the recorder, so its world, trajectory and final map are in the same recording.
     if let Some(&seed) = seeds.first() {
         let mut source = app::make_source(s, seed)?;
-        runner::run(s, source.as_mut(), RunOptions { max_steps: s.steps, recorder: Some(&mut r), progress: None })?;
+        runner::run(
+            s,
+            source.as_mut(),
+            RunOptions {
+                max_steps: s.steps,
+                recorder: Some(&mut r),
+                progress: None,
+            },
+        )?;
     }
     Ok(r.finish()?)
 }
@@ -563,7 +660,9 @@ pub fn format_summary(s: &McSummary, t: &McTiming) -> String {
             pct(st.fraction_above),
             pct(st.fraction_below),
             st.verdict,
-            st.stays_above_from_step.map_or(String::new(), |k| format!(" (above the bound from step {k} on)")),
+            st.stays_above_from_step.map_or(String::new(), |k| format!(
+                " (above the bound from step {k} on)"
+            )),
         ));
     }
     out.push_str(&format!(

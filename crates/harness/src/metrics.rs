@@ -88,7 +88,13 @@ pub struct Metrics {
 
 impl Metrics {
     pub fn new(truth: BTreeMap<u64, [f64; 2]>) -> Self {
-        Self { truth, rows: Vec::new(), nis_sum: 0.0, nis_count: 0, totals: None }
+        Self {
+            truth,
+            rows: Vec::new(),
+            nis_sum: 0.0,
+            nis_count: 0,
+            totals: None,
+        }
     }
 
     /// Records the state after step `k` (k = 0: the prior) and returns its row.
@@ -103,7 +109,8 @@ impl Metrics {
     ) -> Result<StepRow, ekf::FilterError> {
         let est = filter.pose();
         let cov = filter.pose_cov();
-        let (mut pose_nees, mut position_nees, mut position_error, mut heading_error) = (None, None, None, None);
+        let (mut pose_nees, mut position_nees, mut position_error, mut heading_error) =
+            (None, None, None, None);
         if let Some(t) = true_pose {
             let tv = Vector3::from(t);
             position_error = Some(((est[0] - t[0]).powi(2) + (est[1] - t[1]).powi(2)).sqrt());
@@ -166,12 +173,15 @@ impl Metrics {
     /// Joint map NEES over the mapped landmarks (2L dof), when the truth of every one is known.
     fn map_nees(&self, filter: &dyn ekf::SlamFilter) -> (Option<f64>, usize) {
         let ids = filter.landmark_ids();
-        let truth: Option<Vec<Vector2<f64>>> =
-            ids.iter().map(|id| self.truth.get(id).map(|p| Vector2::new(p[0], p[1]))).collect();
+        let truth: Option<Vec<Vector2<f64>>> = ids
+            .iter()
+            .map(|id| self.truth.get(id).map(|p| Vector2::new(p[0], p[1])))
+            .collect();
         match truth {
-            Some(truth) if !truth.is_empty() => {
-                (ekf::nees::map_nees(filter.mean(), filter.cov(), &truth).ok(), 2 * ids.len())
-            }
+            Some(truth) if !truth.is_empty() => (
+                ekf::nees::map_nees(filter.mean(), filter.cov(), &truth).ok(),
+                2 * ids.len(),
+            ),
             _ => (None, 0),
         }
     }
@@ -179,12 +189,16 @@ impl Metrics {
     /// Computes the end-of-run numbers from the final state.
     pub fn finish(&mut self, filter: &dyn ekf::SlamFilter) {
         let rows = &self.rows[1.min(self.rows.len())..];
-        let rms = |v: Vec<f64>| (!v.is_empty()).then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt());
+        let rms = |v: Vec<f64>| {
+            (!v.is_empty()).then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt())
+        };
         let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
         let mut landmarks = Vec::new();
         let (mut abs, mut sq) = ([Vec::new(), Vec::new()], Vec::new());
         for &id in filter.landmark_ids() {
-            let Some((m, _)) = filter.landmark(id) else { continue };
+            let Some((m, _)) = filter.landmark(id) else {
+                continue;
+            };
             let truth = self.truth.get(&id);
             let error_m = truth.map(|t| {
                 abs[0].push((m[0] - t[0]).abs());
@@ -193,7 +207,12 @@ impl Metrics {
                 sq.push(e2.sqrt());
                 e2.sqrt()
             });
-            landmarks.push(LandmarkResult { id, x: m[0], y: m[1], error_m });
+            landmarks.push(LandmarkResult {
+                id,
+                x: m[0],
+                y: m[1],
+                error_m,
+            });
         }
         let pose = filter.pose();
         let [ax, ay] = abs;

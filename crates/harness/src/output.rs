@@ -15,17 +15,27 @@ pub struct OutputError {
 
 impl OutputError {
     fn new(path: &Path, e: impl std::fmt::Display) -> Self {
-        Self { path: path.to_path_buf(), message: e.to_string() }
+        Self {
+            path: path.to_path_buf(),
+            message: e.to_string(),
+        }
     }
 }
 
 /// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
     let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| OutputError::new(path, e))?;
-    tmp.write_all(bytes).map_err(|e| OutputError::new(path, e))?;
-    tmp.as_file().sync_all().map_err(|e| OutputError::new(path, e))?;
-    tmp.persist(path).map_err(|e| OutputError::new(path, e.error))?;
+    tmp.write_all(bytes)
+        .map_err(|e| OutputError::new(path, e))?;
+    tmp.as_file()
+        .sync_all()
+        .map_err(|e| OutputError::new(path, e))?;
+    tmp.persist(path)
+        .map_err(|e| OutputError::new(path, e.error))?;
     Ok(())
 }
 

@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
 use ekfslam_ekf as ekf;
-use nalgebra::{Matrix2, Matrix3, Vector3};
 use ekfslam_recorder as rec;
+use nalgebra::{Matrix2, Matrix3, Vector3};
 
 use crate::metrics::{Metrics, StepRow};
 use crate::scenario::{self, Scenario};
@@ -39,7 +39,10 @@ impl AssumedSensorNoise {
         Self {
             sigma_range: f.sigma_range.unwrap_or(s.sensor.sigma_range),
             sigma_range_per_m: f.sigma_range_per_m.unwrap_or(s.sensor.sigma_range_per_m),
-            sigma_bearing: f.sigma_bearing_deg.unwrap_or(s.sensor.sigma_bearing_deg).to_radians(),
+            sigma_bearing: f
+                .sigma_bearing_deg
+                .unwrap_or(s.sensor.sigma_bearing_deg)
+                .to_radians(),
             sigma_xy: f.sigma_xy.unwrap_or(s.sensor.sigma_xy),
         }
     }
@@ -51,7 +54,9 @@ impl AssumedSensorNoise {
                 let sr = self.sigma_range + self.sigma_range_per_m * range.abs();
                 Matrix2::new(sr * sr, 0.0, 0.0, self.sigma_bearing * self.sigma_bearing)
             }
-            ekf::Measurement::Cartesian { .. } => Matrix2::identity() * (self.sigma_xy * self.sigma_xy),
+            ekf::Measurement::Cartesian { .. } => {
+                Matrix2::identity() * (self.sigma_xy * self.sigma_xy)
+            }
         }
     }
 }
@@ -61,7 +66,9 @@ pub fn filter_config(s: &Scenario) -> ekf::FilterConfig {
     let f = &s.filter;
     ekf::FilterConfig {
         motion_noise: match f.motion_noise {
-            scenario::MotionNoiseKind::Alphas => ekf::MotionNoise::VelocityAlpha(f.alphas.unwrap_or(s.robot.alphas)),
+            scenario::MotionNoiseKind::Alphas => {
+                ekf::MotionNoise::VelocityAlpha(f.alphas.unwrap_or(s.robot.alphas))
+            }
             scenario::MotionNoiseKind::Additive => {
                 ekf::MotionNoise::Additive(Matrix3::from_diagonal(&Vector3::from(f.additive_r)))
             }
@@ -76,7 +83,9 @@ pub fn filter_config(s: &Scenario) -> ekf::FilterConfig {
         },
         landmark_init: match f.landmark_init {
             scenario::LandmarkInit::CrossCovariance => ekf::LandmarkInit::CrossCovariance,
-            scenario::LandmarkInit::Prior => ekf::LandmarkInit::Prior { variance: f.prior_variance },
+            scenario::LandmarkInit::Prior => ekf::LandmarkInit::Prior {
+                variance: f.prior_variance,
+            },
         },
         association: match f.association {
             scenario::Association::KnownIds => ekf::Association::KnownIds,
@@ -85,7 +94,10 @@ pub fn filter_config(s: &Scenario) -> ekf::FilterConfig {
 }
 
 /// Builds the filter the scenario names, starting from the nominal μ0 (or `start`, radians) with the filter's prior.
-pub fn build_filter(s: &Scenario, start: Option<[f64; 3]>) -> Result<Box<dyn ekf::SlamFilter>, ekf::FilterError> {
+pub fn build_filter(
+    s: &Scenario,
+    start: Option<[f64; 3]>,
+) -> Result<Box<dyn ekf::SlamFilter>, ekf::FilterError> {
     let kind = match s.filter.variant {
         scenario::Variant::Standard => ekf::FilterKind::Standard,
     };
@@ -148,12 +160,24 @@ pub fn run(
     for k in 1..=options.max_steps {
         let t = Instant::now();
         let pose = filter.pose();
-        let Some(input) = source.next_step([pose[0], pose[1], pose[2]]) else { break };
+        let Some(input) = source.next_step([pose[0], pose[1], pose[2]]) else {
+            break;
+        };
         filter.predict(&input.control)?;
-        let observations: Vec<ekf::Observation> =
-            input.sightings.iter().map(|s| observation(s, &noise)).collect();
+        let observations: Vec<ekf::Observation> = input
+            .sightings
+            .iter()
+            .map(|s| observation(s, &noise))
+            .collect();
         let report = filter.update(&observations)?;
-        let row = metrics.record(k, input.time, &*filter, input.true_pose, Some(&report), input.bumped)?;
+        let row = metrics.record(
+            k,
+            input.time,
+            &*filter,
+            input.true_pose,
+            Some(&report),
+            input.bumped,
+        )?;
         timing.compute += t.elapsed();
         timing.steps = k;
 
@@ -161,7 +185,14 @@ pub fn run(
             let t = Instant::now();
             let rays = rays(&input, &report, &row);
             let ev = events.step(k, &input, &report);
-            log_frame(r, &row, &*filter, &rays, &ev, corr_every > 0 && k % corr_every == 0)?;
+            log_frame(
+                r,
+                &row,
+                &*filter,
+                &rays,
+                &ev,
+                corr_every > 0 && k % corr_every == 0,
+            )?;
             timing.recording += t.elapsed();
         }
         if let Some(p) = options.progress {
@@ -169,7 +200,11 @@ pub fn run(
         }
     }
     metrics.finish(&*filter);
-    Ok(RunResult { metrics, timing, filter })
+    Ok(RunResult {
+        metrics,
+        timing,
+        filter,
+    })
 }
 
 fn log_frame(
@@ -185,7 +220,11 @@ fn log_frame(
         .iter()
         .filter_map(|&id| {
             let (m, c) = filter.landmark(id)?;
-            Some(rec::LandmarkEstimate { id, mean: [m[0], m[1]], cov: [[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]] })
+            Some(rec::LandmarkEstimate {
+                id,
+                mean: [m[0], m[1]],
+                cov: [[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]],
+            })
         })
         .collect();
     let pc = filter.pose_cov();
@@ -204,10 +243,18 @@ fn log_frame(
         position_error: row.position_error,
         heading_error: row.heading_error,
         pose_nees: row.pose_nees,
-        pose_nees_bounds: row.pose_nees.map(|_| ekf::nees::average_bounds(3.0, 1, 0.95)),
+        pose_nees_bounds: row
+            .pose_nees
+            .map(|_| ekf::nees::average_bounds(3.0, 1, 0.95)),
         nis: row.nis,
-        nis_bounds: row.nis.map(|_| ekf::nees::average_bounds(row.nis_dof as f64, 1, 0.95)),
-        covariance: if with_correlation { Some(filter.cov()) } else { None },
+        nis_bounds: row
+            .nis
+            .map(|_| ekf::nees::average_bounds(row.nis_dof as f64, 1, 0.95)),
+        covariance: if with_correlation {
+            Some(filter.cov())
+        } else {
+            None
+        },
         events,
     };
     r.log_step(&frame)
@@ -235,7 +282,11 @@ fn rays(input: &StepInput, report: &ekf::UpdateReport, row: &StepRow) -> Vec<rec
                 (_, ekf::Outcome::Initialised) => rec::RayKind::Initialised,
                 (_, ekf::Outcome::Rejected(_)) => rec::RayKind::Rejected,
             };
-            rec::Ray { from: [x, y], to: [x + dx, y + dy], kind }
+            rec::Ray {
+                from: [x, y],
+                to: [x + dx, y + dy],
+                kind,
+            }
         })
         .collect()
 }
@@ -248,29 +299,41 @@ struct EventLog {
 
 impl EventLog {
     fn new(loop_gap: u64) -> Self {
-        Self { last_seen: BTreeMap::new(), loop_gap }
+        Self {
+            last_seen: BTreeMap::new(),
+            loop_gap,
+        }
     }
 
     fn step(&mut self, k: u64, input: &StepInput, report: &ekf::UpdateReport) -> Vec<rec::Event> {
-        let info = |text: String| rec::Event { level: rec::EventLevel::Info, text };
-        let warn = |text: String| rec::Event { level: rec::EventLevel::Warning, text };
+        let info = |text: String| rec::Event {
+            level: rec::EventLevel::Info,
+            text,
+        };
+        let warn = |text: String| rec::Event {
+            level: rec::EventLevel::Warning,
+            text,
+        };
         let mut out = Vec::new();
         if input.bumped {
-            out.push(warn(format!("step {k}: bump — the robot hit a wall or an obstacle")));
+            out.push(warn(format!(
+                "step {k}: bump — the robot hit a wall or an obstacle"
+            )));
         }
         let mut closed = Vec::new();
         for (s, r) in input.sightings.iter().zip(&report.observations) {
             match (r.outcome, s.id) {
-                (ekf::Outcome::Initialised, Some(id)) => out.push(info(format!("step {k}: landmark {id} initialised"))),
-                (ekf::Outcome::Updated, Some(id)) => {
-                    if let Some(&last) = self.last_seen.get(&id) {
-                        if k - last > self.loop_gap {
-                            closed.push((id, k - last));
-                        }
-                    }
+                (ekf::Outcome::Initialised, Some(id)) => {
+                    out.push(info(format!("step {k}: landmark {id} initialised")))
                 }
+                (ekf::Outcome::Updated, Some(id)) => match self.last_seen.get(&id) {
+                    Some(&last) if k - last > self.loop_gap => closed.push((id, k - last)),
+                    _ => {}
+                },
                 (ekf::Outcome::Rejected(why), id) => {
-                    let what = id.map_or("an anonymous observation".to_string(), |id| format!("landmark {id}"));
+                    let what = id.map_or("an anonymous observation".to_string(), |id| {
+                        format!("landmark {id}")
+                    });
                     out.push(warn(format!("step {k}: rejected {what}: {why:?}")));
                 }
                 _ => {}
@@ -280,8 +343,14 @@ impl EventLog {
             }
         }
         if !closed.is_empty() {
-            let list: Vec<String> = closed.iter().map(|(id, gap)| format!("{id} (unseen {gap} steps)")).collect();
-            out.push(info(format!("step {k}: loop closure — re-observed landmark {}", list.join(", "))));
+            let list: Vec<String> = closed
+                .iter()
+                .map(|(id, gap)| format!("{id} (unseen {gap} steps)"))
+                .collect();
+            out.push(info(format!(
+                "step {k}: loop closure — re-observed landmark {}",
+                list.join(", ")
+            )));
         }
         out
     }
@@ -289,5 +358,9 @@ impl EventLog {
 
 /// The observation a sighting becomes: what the filter is given, never the truth label.
 pub fn observation(s: &Sighting, noise: &AssumedSensorNoise) -> ekf::Observation {
-    ekf::Observation { id: s.id, z: s.z, cov: noise.cov(&s.z) }
+    ekf::Observation {
+        id: s.id,
+        z: s.z,
+        cov: noise.cov(&s.z),
+    }
 }

@@ -75,7 +75,10 @@ pub enum Obstacle {
         #[serde(default)]
         angle_deg: f64,
     },
-    Circle { center: [f64; 2], radius: f64 },
+    Circle {
+        center: [f64; 2],
+        radius: f64,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -93,8 +96,17 @@ pub enum Landmarks {
         #[serde(default)]
         inset: f64,
     },
-    Ring { center: [f64; 2], radius: f64, count: usize },
-    Grid { min: [f64; 2], max: [f64; 2], nx: usize, ny: usize },
+    Ring {
+        center: [f64; 2],
+        radius: f64,
+        count: usize,
+    },
+    Grid {
+        min: [f64; 2],
+        max: [f64; 2],
+        nx: usize,
+        ny: usize,
+    },
     /// Uniformly random (seeded) with a minimum spacing, `margin` metres clear of the walls.
     Random {
         count: usize,
@@ -193,13 +205,19 @@ pub enum Plan {
         #[serde(default = "defaults::yes")]
         counter_clockwise: bool,
     },
-    Circle { v: f64, omega_deg: f64, duration: f64 },
+    Circle {
+        v: f64,
+        omega_deg: f64,
+        duration: f64,
+    },
     Waypoints {
         points: Vec<[f64; 2]>,
         #[serde(default = "defaults::laps")]
         laps: u32,
     },
-    Schedule { segments: Vec<Segment> },
+    Schedule {
+        segments: Vec<Segment>,
+    },
 }
 
 /// How the robot follows its plan.
@@ -218,7 +236,12 @@ pub struct Controller {
 
 impl Default for Controller {
     fn default() -> Self {
-        Self { follow: Follow::Estimate, v_max: 0.5, omega_max_deg: 90.0, goal_tolerance: 0.02 }
+        Self {
+            follow: Follow::Estimate,
+            v_max: 0.5,
+            omega_max_deg: 90.0,
+            goal_tolerance: 0.02,
+        }
     }
 }
 
@@ -406,7 +429,10 @@ impl Default for Filter {
 
 impl Default for Output {
     fn default() -> Self {
-        Self { correlation_every: 10, loop_closure_gap: 200 }
+        Self {
+            correlation_every: 10,
+            loop_closure_gap: 200,
+        }
     }
 }
 
@@ -435,7 +461,9 @@ pub struct Problem {
 impl fmt::Display for Problem {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match (&self.key, &self.value) {
-            (k, Some(v)) if !k.is_empty() => write!(f, "{k} = {v} at {}: {}", self.location, self.message),
+            (k, Some(v)) if !k.is_empty() => {
+                write!(f, "{k} = {v} at {}: {}", self.location, self.message)
+            }
             (k, None) if !k.is_empty() => write!(f, "{k} at {}: {}", self.location, self.message),
             _ => write!(f, "{}: {}", self.location, self.message),
         }
@@ -462,7 +490,14 @@ impl fmt::Display for ScenarioError {
 
 impl ScenarioError {
     fn one(location: String, message: String) -> Self {
-        Self { problems: vec![Problem { key: String::new(), value: None, location, message }] }
+        Self {
+            problems: vec![Problem {
+                key: String::new(),
+                value: None,
+                location,
+                message,
+            }],
+        }
     }
 }
 
@@ -481,9 +516,14 @@ impl std::str::FromStr for Override {
             .ok_or_else(|| format!("`{s}`: expected KEY=VALUE, e.g. sensor.fov_deg=90"))?;
         let key = key.trim();
         if key.is_empty() || key.split('.').any(str::is_empty) {
-            return Err(format!("`{s}`: the key must be a dotted path such as sensor.fov_deg"));
+            return Err(format!(
+                "`{s}`: the key must be a dotted path such as sensor.fov_deg"
+            ));
         }
-        Ok(Self { key: key.to_string(), value: value.trim().to_string() })
+        Ok(Self {
+            key: key.to_string(),
+            value: value.trim().to_string(),
+        })
     }
 }
 
@@ -497,10 +537,15 @@ impl Source {
     /// Reads a scenario file.
     pub fn read(path: &Path) -> Result<Self, ScenarioError> {
         let name = path.display().to_string();
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| ScenarioError::one(name.clone(), format!("cannot read the scenario file: {e}")))?;
+        let text = std::fs::read_to_string(path).map_err(|e| {
+            ScenarioError::one(name.clone(), format!("cannot read the scenario file: {e}"))
+        })?;
         let base_dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Ok(Self { name, base_dir, text })
+        Ok(Self {
+            name,
+            base_dir,
+            text,
+        })
     }
 }
 
@@ -517,12 +562,18 @@ pub fn load(source: &Source, overrides: &[Override]) -> Result<Scenario, Scenari
             apply_override(&mut table, o)?;
         }
         // Phase 2: the overridden document; any error here comes from an override.
-        scenario = toml::Value::Table(table).try_into().map_err(|e: toml::de::Error| {
-            ScenarioError::one(
-                overrides.iter().map(Override::label).collect::<Vec<_>>().join(" "),
-                e.message().to_string(),
-            )
-        })?;
+        scenario = toml::Value::Table(table)
+            .try_into()
+            .map_err(|e: toml::de::Error| {
+                ScenarioError::one(
+                    overrides
+                        .iter()
+                        .map(Override::label)
+                        .collect::<Vec<_>>()
+                        .join(" "),
+                    e.message().to_string(),
+                )
+            })?;
     }
     let problems = scenario.validate();
     if problems.is_empty() {
@@ -534,14 +585,23 @@ pub fn load(source: &Source, overrides: &[Override]) -> Result<Scenario, Scenari
         .into_iter()
         .map(|(key, message)| {
             let value = lookup_value(&scenario, &key);
-            let location = match overrides.iter().rev().find(|o| key == o.key || key.starts_with(&format!("{}.", o.key))) {
+            let location = match overrides
+                .iter()
+                .rev()
+                .find(|o| key == o.key || key.starts_with(&format!("{}.", o.key)))
+            {
                 Some(o) => o.label(),
                 None => match spans.find(&key) {
                     Some(span) => format!("{}:{}", source.name, line_col(&source.text, span.start)),
                     None => format!("{} (not set in the file)", source.name),
                 },
             };
-            Problem { key, value, location, message }
+            Problem {
+                key,
+                value,
+                location,
+                message,
+            }
         })
         .collect();
     Err(ScenarioError { problems })
@@ -570,7 +630,9 @@ fn apply_override(table: &mut toml::Table, o: &Override) -> Result<(), ScenarioE
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(o.value.clone()));
     let parts: Vec<&str> = o.key.split('.').collect();
-    let (last, parents) = parts.split_last().expect("a validated key has at least one part");
+    let (last, parents) = parts
+        .split_last()
+        .expect("a validated key has at least one part");
     let mut cursor = table;
     for (i, part) in parents.iter().enumerate() {
         let entry = cursor
@@ -581,7 +643,11 @@ fn apply_override(table: &mut toml::Table, o: &Override) -> Result<(), ScenarioE
             _ => {
                 return Err(ScenarioError::one(
                     o.label(),
-                    format!("`{}` is not a table, so it has no key `{}`", parts[..=i].join("."), parts[i + 1]),
+                    format!(
+                        "`{}` is not a table, so it has no key `{}`",
+                        parts[..=i].join("."),
+                        parts[i + 1]
+                    ),
                 ));
             }
         };
@@ -598,7 +664,11 @@ fn lookup_value(scenario: &Scenario, key: &str) -> Option<String> {
             toml::Value::Table(mut t) => t.remove(part)?,
             toml::Value::Array(mut a) => {
                 let i: usize = part.parse().ok()?;
-                if i < a.len() { a.swap_remove(i) } else { return None }
+                if i < a.len() {
+                    a.swap_remove(i)
+                } else {
+                    return None;
+                }
             }
             _ => return None,
         };
@@ -620,9 +690,17 @@ impl KeySpans {
         Self { spans }
     }
 
-    fn walk_table(table: &toml::de::DeTable<'_>, prefix: &str, out: &mut Vec<(String, Range<usize>)>) {
+    fn walk_table(
+        table: &toml::de::DeTable<'_>,
+        prefix: &str,
+        out: &mut Vec<(String, Range<usize>)>,
+    ) {
         for (k, v) in table.iter() {
-            let path = if prefix.is_empty() { k.get_ref().to_string() } else { format!("{prefix}.{}", k.get_ref()) };
+            let path = if prefix.is_empty() {
+                k.get_ref().to_string()
+            } else {
+                format!("{prefix}.{}", k.get_ref())
+            };
             Self::walk_value(v, &path, out);
         }
     }
@@ -703,7 +781,9 @@ impl Checks {
 impl Scenario {
     /// Checks every number's range and the cross-field rules; `(key path, what would be valid)` per problem.
     pub fn validate(&self) -> Vec<(String, String)> {
-        let mut c = Checks { problems: Vec::new() };
+        let mut c = Checks {
+            problems: Vec::new(),
+        };
         if self.name.trim().is_empty() {
             c.fail("name", "must not be empty");
         }
@@ -725,12 +805,21 @@ impl Scenario {
         c.positive("controller.goal_tolerance", self.controller.goal_tolerance);
         match (&self.dataset, &self.world, &self.plan) {
             (Some(d), _, _) => d.check(&mut c),
-            (None, None, _) => c.fail("world", "a [world] section is required (or a [dataset] to replay)"),
-            (None, Some(_), None) => c.fail("plan", "a [plan] section is required (or a [dataset] to replay)"),
+            (None, None, _) => c.fail(
+                "world",
+                "a [world] section is required (or a [dataset] to replay)",
+            ),
+            (None, Some(_), None) => c.fail(
+                "plan",
+                "a [plan] section is required (or a [dataset] to replay)",
+            ),
             (None, Some(_), Some(_)) => {}
         }
         if self.dataset.is_some() && (self.world.is_some() || self.plan.is_some()) {
-            c.fail("dataset", "a scenario replays a [dataset] or simulates a [world] with a [plan], not both");
+            c.fail(
+                "dataset",
+                "a scenario replays a [dataset] or simulates a [world] with a [plan], not both",
+            );
         }
         if self.output.loop_closure_gap == 0 {
             c.fail("output.loop_closure_gap", "must be >= 1");
@@ -741,7 +830,10 @@ impl Scenario {
     /// Makes dataset paths absolute against the scenario's folder, so the resolved scenario runs from anywhere.
     fn resolve_paths(&mut self, base: &Path) {
         if let Some(d) = &mut self.dataset {
-            for p in [&mut d.world, &mut d.sensor_data, &mut d.dir].into_iter().flatten() {
+            for p in [&mut d.world, &mut d.sensor_data, &mut d.dir]
+                .into_iter()
+                .flatten()
+            {
                 if p.is_relative() {
                     let joined = base.join(&*p);
                     *p = std::path::absolute(&joined).unwrap_or(joined);
@@ -776,7 +868,10 @@ impl Sensor {
         c.non_negative("sensor.min_range", self.min_range);
         c.positive("sensor.max_range", self.max_range);
         if self.max_range.is_finite() && self.min_range >= self.max_range {
-            c.fail("sensor.max_range", format!("must be > sensor.min_range ({})", self.min_range));
+            c.fail(
+                "sensor.max_range",
+                format!("must be > sensor.min_range ({})", self.min_range),
+            );
         }
         c.in_range("sensor.fov_deg", self.fov_deg, 0.0, 360.0, true, false);
         c.non_negative("sensor.sigma_range", self.sigma_range);
@@ -786,7 +881,10 @@ impl Sensor {
         c.in_range("sensor.p_detect", self.p_detect, 0.0, 1.0, false, false);
         c.non_negative("sensor.clutter_rate", self.clutter_rate);
         if self.period == 0 {
-            c.fail("sensor.period", "must be >= 1 (a scan every `period`-th step)");
+            c.fail(
+                "sensor.period",
+                "must be >= 1 (a scan every `period`-th step)",
+            );
         }
     }
 }
@@ -827,13 +925,20 @@ impl World {
         c.point("world.arena_max", self.arena_max);
         for i in 0..2 {
             if self.arena_max[i] <= self.arena_min[i] {
-                c.fail(format!("world.arena_max.{i}"), format!("must be > world.arena_min.{i} ({})", self.arena_min[i]));
+                c.fail(
+                    format!("world.arena_max.{i}"),
+                    format!("must be > world.arena_min.{i} ({})", self.arena_min[i]),
+                );
             }
         }
         for (i, o) in self.obstacles.iter().enumerate() {
             let key = format!("world.obstacles.{i}");
             match o {
-                Obstacle::Box { center, half_extents, angle_deg } => {
+                Obstacle::Box {
+                    center,
+                    half_extents,
+                    angle_deg,
+                } => {
                     c.point(&format!("{key}.center"), *center);
                     c.positive(&format!("{key}.half_extents.0"), half_extents[0]);
                     c.positive(&format!("{key}.half_extents.1"), half_extents[1]);
@@ -856,7 +961,10 @@ impl World {
                 }
                 if let Some(ids) = ids {
                     if ids.len() != points.len() {
-                        c.fail(format!("{key}.ids"), format!("must have one id per point ({})", points.len()));
+                        c.fail(
+                            format!("{key}.ids"),
+                            format!("must have one id per point ({})", points.len()),
+                        );
                     }
                     let mut sorted = ids.clone();
                     sorted.sort_unstable();
@@ -871,7 +979,11 @@ impl World {
                 }
                 c.non_negative(&format!("{key}.inset"), *inset);
             }
-            Landmarks::Ring { center, radius, count } => {
+            Landmarks::Ring {
+                center,
+                radius,
+                count,
+            } => {
                 c.point(&format!("{key}.center"), *center);
                 c.positive(&format!("{key}.radius"), *radius);
                 if *count == 0 {
@@ -885,7 +997,11 @@ impl World {
                     c.fail(format!("{key}.nx"), "nx and ny must be >= 1");
                 }
             }
-            Landmarks::Random { count, min_spacing, margin } => {
+            Landmarks::Random {
+                count,
+                min_spacing,
+                margin,
+            } => {
                 if *count == 0 {
                     c.fail(format!("{key}.count"), "must be >= 1");
                 }
@@ -899,13 +1015,26 @@ impl World {
 impl Plan {
     fn check(&self, c: &mut Checks) {
         match self {
-            Plan::Square { side, laps, corners, corner_radius, .. } => {
+            Plan::Square {
+                side,
+                laps,
+                corners,
+                corner_radius,
+                ..
+            } => {
                 c.positive("plan.side", *side);
                 if *laps == 0 {
                     c.fail("plan.laps", "must be >= 1");
                 }
                 if *corners == Corners::Round {
-                    c.in_range("plan.corner_radius", *corner_radius, 0.0, side / 2.0, true, false);
+                    c.in_range(
+                        "plan.corner_radius",
+                        *corner_radius,
+                        0.0,
+                        side / 2.0,
+                        true,
+                        false,
+                    );
                 }
             }
             Plan::Octagon { side, laps, .. } => {
@@ -914,7 +1043,11 @@ impl Plan {
                     c.fail("plan.laps", "must be >= 1");
                 }
             }
-            Plan::Circle { v, omega_deg, duration } => {
+            Plan::Circle {
+                v,
+                omega_deg,
+                duration,
+            } => {
                 c.finite("plan.v", *v);
                 c.finite("plan.omega_deg", *omega_deg);
                 c.positive("plan.duration", *duration);
@@ -949,15 +1082,24 @@ impl Dataset {
         match self.format {
             DatasetFormat::Freiburg => {
                 if self.sensor_data.is_none() {
-                    c.fail("dataset.sensor_data", "the freiburg format needs `sensor_data` (path to sensor_data.dat)");
+                    c.fail(
+                        "dataset.sensor_data",
+                        "the freiburg format needs `sensor_data` (path to sensor_data.dat)",
+                    );
                 }
                 if self.dir.is_some() {
-                    c.fail("dataset.dir", "`dir` is for the utias format; use `world` and `sensor_data`");
+                    c.fail(
+                        "dataset.dir",
+                        "`dir` is for the utias format; use `world` and `sensor_data`",
+                    );
                 }
             }
             DatasetFormat::Utias => {
                 if self.dir.is_none() {
-                    c.fail("dataset.dir", "the utias format needs `dir` (the folder with RobotN_*.dat)");
+                    c.fail(
+                        "dataset.dir",
+                        "the utias format needs `dir` (the folder with RobotN_*.dat)",
+                    );
                 }
                 if !(1..=5).contains(&self.robot) {
                     c.fail("dataset.robot", "must be in 1..=5");

@@ -91,8 +91,18 @@ impl SimSource {
         // The plan is laid out from the nominal start μ0, the frame the filter's map lives in.
         let start = to_sim_pose(pose_rad(s.robot.initial_pose));
         let controller = sim::plan::Controller::new(&plan, start, limits)?;
-        let truth = sim.landmarks().iter().map(|l| (u64::from(l.id), l.position)).collect();
-        Ok(Self { sim, controller, follow: s.controller.follow, truth, dt })
+        let truth = sim
+            .landmarks()
+            .iter()
+            .map(|l| (u64::from(l.id), l.position))
+            .collect();
+        Ok(Self {
+            sim,
+            controller,
+            follow: s.controller.follow,
+            truth,
+            dt,
+        })
     }
 }
 
@@ -119,13 +129,21 @@ impl Source for SimSource {
                 scan.detections
                     .iter()
                     .zip(&scan.sources)
-                    .map(|(d, src)| Sighting { id: d.id.map(u64::from), z: to_ekf_measurement(d.z), truth: Some(*src) })
+                    .map(|(d, src)| Sighting {
+                        id: d.id.map(u64::from),
+                        z: to_ekf_measurement(d.z),
+                        truth: Some(*src),
+                    })
                     .collect()
             })
             .unwrap_or_default();
         Some(StepInput {
             time: self.sim.time(),
-            control: ekf::Control::Velocity { v: u.v, omega: u.omega, dt: self.dt },
+            control: ekf::Control::Velocity {
+                v: u.v,
+                omega: u.omega,
+                dt: self.dt,
+            },
             sightings,
             scanned,
             true_pose: Some(from_sim_pose(step.pose)),
@@ -142,10 +160,18 @@ impl Source for SimSource {
                 .obstacles
                 .iter()
                 .map(|o| match *o {
-                    sim::Obstacle::Box { center, half_extents, angle } => {
-                        ekfslam_recorder::Shape::Box { center, half_extents, angle }
+                    sim::Obstacle::Box {
+                        center,
+                        half_extents,
+                        angle,
+                    } => ekfslam_recorder::Shape::Box {
+                        center,
+                        half_extents,
+                        angle,
+                    },
+                    sim::Obstacle::Circle { center, radius } => {
+                        ekfslam_recorder::Shape::Circle { center, radius }
                     }
-                    sim::Obstacle::Circle { center, radius } => ekfslam_recorder::Shape::Circle { center, radius },
                 })
                 .collect(),
             true_landmarks: self.truth.iter().map(|(id, p)| (*id, *p)).collect(),
@@ -170,7 +196,11 @@ pub fn diag_cov(sigma: [f64; 3]) -> [[f64; 3]; 3] {
 }
 
 fn to_sim_pose(p: [f64; 3]) -> sim::Pose2 {
-    sim::Pose2 { x: p[0], y: p[1], theta: p[2] }
+    sim::Pose2 {
+        x: p[0],
+        y: p[1],
+        theta: p[2],
+    }
 }
 
 fn from_sim_pose(p: sim::Pose2) -> [f64; 3] {
@@ -179,50 +209,90 @@ fn from_sim_pose(p: sim::Pose2) -> [f64; 3] {
 
 fn to_ekf_measurement(z: sim::Measurement) -> ekf::Measurement {
     match z {
-        sim::Measurement::RangeBearing { range, bearing } => ekf::Measurement::RangeBearing { range, bearing },
+        sim::Measurement::RangeBearing { range, bearing } => {
+            ekf::Measurement::RangeBearing { range, bearing }
+        }
         sim::Measurement::Cartesian { x, y } => ekf::Measurement::Cartesian { x, y },
     }
 }
 
 /// The simulator's configuration from a scenario (angles to radians).
 pub fn sim_config(s: &Scenario) -> Result<sim::SimConfig, SourceError> {
-    let w = s.world.as_ref().ok_or_else(|| SourceError::Invalid("the scenario has no [world]".into()))?;
+    let w = s
+        .world
+        .as_ref()
+        .ok_or_else(|| SourceError::Invalid("the scenario has no [world]".into()))?;
     let landmarks = match &w.landmarks {
         scenario::Landmarks::List { points, ids } => sim::LandmarkLayout::List(
             points
                 .iter()
                 .enumerate()
                 .map(|(i, p)| sim::Landmark {
-                    id: ids.as_ref().and_then(|ids| ids.get(i).copied()).unwrap_or(i as u32),
+                    id: ids
+                        .as_ref()
+                        .and_then(|ids| ids.get(i).copied())
+                        .unwrap_or(i as u32),
                     position: *p,
                 })
                 .collect(),
         ),
-        scenario::Landmarks::Boundary { count, inset } => sim::LandmarkLayout::Boundary { count: *count, inset: *inset },
-        scenario::Landmarks::Ring { center, radius, count } => {
-            sim::LandmarkLayout::Ring { center: *center, radius: *radius, count: *count }
-        }
-        scenario::Landmarks::Grid { min, max, nx, ny } => {
-            sim::LandmarkLayout::Grid { min: *min, max: *max, nx: *nx, ny: *ny }
-        }
-        scenario::Landmarks::Random { count, min_spacing, margin } => {
-            sim::LandmarkLayout::Random { count: *count, min_spacing: *min_spacing, margin: *margin }
-        }
+        scenario::Landmarks::Boundary { count, inset } => sim::LandmarkLayout::Boundary {
+            count: *count,
+            inset: *inset,
+        },
+        scenario::Landmarks::Ring {
+            center,
+            radius,
+            count,
+        } => sim::LandmarkLayout::Ring {
+            center: *center,
+            radius: *radius,
+            count: *count,
+        },
+        scenario::Landmarks::Grid { min, max, nx, ny } => sim::LandmarkLayout::Grid {
+            min: *min,
+            max: *max,
+            nx: *nx,
+            ny: *ny,
+        },
+        scenario::Landmarks::Random {
+            count,
+            min_spacing,
+            margin,
+        } => sim::LandmarkLayout::Random {
+            count: *count,
+            min_spacing: *min_spacing,
+            margin: *margin,
+        },
     };
     let obstacles = w
         .obstacles
         .iter()
         .map(|o| match o {
-            scenario::Obstacle::Box { center, half_extents, angle_deg } => {
-                sim::Obstacle::Box { center: *center, half_extents: *half_extents, angle: angle_deg.to_radians() }
-            }
-            scenario::Obstacle::Circle { center, radius } => sim::Obstacle::Circle { center: *center, radius: *radius },
+            scenario::Obstacle::Box {
+                center,
+                half_extents,
+                angle_deg,
+            } => sim::Obstacle::Box {
+                center: *center,
+                half_extents: *half_extents,
+                angle: angle_deg.to_radians(),
+            },
+            scenario::Obstacle::Circle { center, radius } => sim::Obstacle::Circle {
+                center: *center,
+                radius: *radius,
+            },
         })
         .collect();
     let init = pose_rad(s.robot.initial_pose);
     let sensor = &s.sensor;
     Ok(sim::SimConfig {
-        world: sim::WorldConfig { arena_min: w.arena_min, arena_max: w.arena_max, obstacles, landmarks },
+        world: sim::WorldConfig {
+            arena_min: w.arena_min,
+            arena_max: w.arena_max,
+            obstacles,
+            landmarks,
+        },
         robot: sim::RobotConfig {
             radius: s.robot.radius,
             initial_pose: to_sim_pose(init),
@@ -253,28 +323,58 @@ pub fn sim_config(s: &Scenario) -> Result<sim::SimConfig, SourceError> {
 
 fn sim_plan(s: &Scenario) -> Result<sim::plan::Plan, SourceError> {
     use sim::plan::{CornerStyle, Plan, Segment};
-    let plan = s.plan.as_ref().ok_or_else(|| SourceError::Invalid("the scenario has no [plan]".into()))?;
+    let plan = s
+        .plan
+        .as_ref()
+        .ok_or_else(|| SourceError::Invalid("the scenario has no [plan]".into()))?;
     Ok(match plan {
-        scenario::Plan::Square { side, laps, corners, corner_radius, counter_clockwise } => Plan::Square {
+        scenario::Plan::Square {
+            side,
+            laps,
+            corners,
+            corner_radius,
+            counter_clockwise,
+        } => Plan::Square {
             side: *side,
             laps: *laps,
             corners: match corners {
                 scenario::Corners::Rotate => CornerStyle::RotateInPlace,
-                scenario::Corners::Round => CornerStyle::Round { radius: *corner_radius },
+                scenario::Corners::Round => CornerStyle::Round {
+                    radius: *corner_radius,
+                },
             },
             counter_clockwise: *counter_clockwise,
         },
-        scenario::Plan::Octagon { side, laps, counter_clockwise } => {
-            Plan::Octagon { side: *side, laps: *laps, counter_clockwise: *counter_clockwise }
-        }
-        scenario::Plan::Circle { v, omega_deg, duration } => {
-            Plan::Circle { v: *v, omega: omega_deg.to_radians(), duration: *duration }
-        }
-        scenario::Plan::Waypoints { points, laps } => Plan::Waypoints { points: points.clone(), laps: *laps },
+        scenario::Plan::Octagon {
+            side,
+            laps,
+            counter_clockwise,
+        } => Plan::Octagon {
+            side: *side,
+            laps: *laps,
+            counter_clockwise: *counter_clockwise,
+        },
+        scenario::Plan::Circle {
+            v,
+            omega_deg,
+            duration,
+        } => Plan::Circle {
+            v: *v,
+            omega: omega_deg.to_radians(),
+            duration: *duration,
+        },
+        scenario::Plan::Waypoints { points, laps } => Plan::Waypoints {
+            points: points.clone(),
+            laps: *laps,
+        },
         scenario::Plan::Schedule { segments } => Plan::Schedule {
             segments: segments
                 .iter()
-                .map(|g| Segment { v: g.v, omega: g.omega_deg.to_radians(), duration: g.duration })
+                .map(|g| Segment {
+                    v: g.v,
+                    omega: g.omega_deg.to_radians(),
+                    duration: g.duration,
+                })
                 .collect(),
         },
     })

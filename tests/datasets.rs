@@ -317,3 +317,124 @@ fn arc_to_odometry_lands_where_the_velocity_model_does() {
         assert!(o.trans >= 0.0);
     }
 }
+
+#[test]
+fn utias_log_replays_through_the_binary_starting_from_its_first_true_pose() {
+    let dir = tmp();
+    let data = root().join("crates/datasets/tests/data/utias");
+    let text = format!(
+        "name = \"mrclam\"\nsteps = 1000\n[dataset]\nformat = \"utias\"\ndir = {:?}\nrobot = 1\ninitial_pose_from_groundtruth = true\n[robot]\nalphas = [0.01, 0.001, 0.01, 0.01, 0.0001, 0.0001]\n[filter]\nsigma_range = 0.1\nsigma_bearing_deg = 3.0\n",
+        data.display().to_string()
+    );
+    let file = write(dir.path(), "mrclam.toml", &text);
+    let out = dir.path().join("out");
+    ok(&ekfslam(
+        dir.path(),
+        &[
+            "run",
+            file.to_str().unwrap(),
+            "--no-record",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ));
+    let s = json(&out.join("summary.json"));
+    assert_eq!(s["source"], "utias");
+    // Started at the first true pose: no error at step 0, and the truth gives a pose error and NEES later on.
+    let mut rows = csv::Reader::from_path(out.join("steps.csv")).unwrap();
+    let headers = rows.headers().unwrap().clone();
+    let first = rows.records().next().unwrap().unwrap();
+    let get = |name: &str| -> f64 {
+        first[headers.iter().position(|h| h == name).unwrap()]
+            .parse()
+            .unwrap()
+    };
+    // Robot1_Groundtruth.dat's first row is (3.5, -3.1, 2.3) at the first odometry stamp.
+    assert_eq!(
+        (get("est_x"), get("est_y"), get("est_theta")),
+        (3.5, -3.1, 2.3)
+    );
+    assert_eq!((get("true_x"), get("true_y")), (3.5, -3.1));
+    assert!(s["pose_rmse_m"].as_f64().unwrap().is_finite());
+    let notes: Vec<&str> = s["dataset_notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_str().unwrap())
+        .collect();
+    assert!(
+        notes.iter().any(|n| n.contains("other robots")),
+        "robot-subject measurements are counted: {notes:?}"
+    );
+}
+
+#[test]
+fn export_command_writes_a_data_set_that_runs() {
+    let dir = tmp();
+    let exported = dir.path().join("exported");
+    let stdout = ok(&ekfslam(
+        dir.path(),
+        &[
+            "export",
+            "square",
+            "--format",
+            "utias",
+            "--steps",
+            "80",
+            "--set",
+            "sensor.clutter_rate=1",
+            "--out",
+            exported.to_str().unwrap(),
+        ],
+    ));
+    assert!(
+        stdout.contains("left out"),
+        "clutter cannot be exported and is counted: {stdout}"
+    );
+    for f in [
+        "Robot1_Odometry.dat",
+        "Robot1_Measurement.dat",
+        "Robot1_Groundtruth.dat",
+        "Landmark_Groundtruth.dat",
+        "Barcodes.dat",
+    ] {
+        assert!(exported.join(f).exists(), "{f} missing");
+    }
+    let text = format!(
+        "name = \"replay\"\nsteps = 1000\n[dataset]\nformat = \"utias\"\ndir = {:?}\n",
+        exported.display().to_string()
+    );
+    let file = write(dir.path(), "replay.toml", &text);
+    let out = dir.path().join("out");
+    ok(&ekfslam(
+        dir.path(),
+        &[
+            "run",
+            file.to_str().unwrap(),
+            "--no-record",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ));
+    assert!(
+        json(&out.join("summary.json"))["landmarks_mapped"]
+            .as_u64()
+            .unwrap()
+            > 0
+    );
+    let fb = dir.path().join("fb");
+    ok(&ekfslam(
+        dir.path(),
+        &[
+            "export",
+            "square",
+            "--format",
+            "freiburg",
+            "--steps",
+            "80",
+            "--out",
+            fb.to_str().unwrap(),
+        ],
+    ));
+    assert!(fb.join("world.dat").exists() && fb.join("sensor_data.dat").exists());
+}

@@ -183,7 +183,7 @@ fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
         out: s.out,
         sink: args.viewer.sink(),
         no_record: args.viewer.no_record,
-        progress: std::io::stderr().is_terminal(),
+        progress: std::io::stdout().is_terminal(),
     };
     let outcome = mc::run(&req)?;
     println!("{}", mc::format_summary(&outcome.summary, &outcome.timing));

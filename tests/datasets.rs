@@ -328,17 +328,7 @@ fn utias_log_replays_through_the_binary_starting_from_its_first_true_pose() {
     );
     let file = write(dir.path(), "mrclam.toml", &text);
     let out = dir.path().join("out");
-    ok(&ekfslam(
-        dir.path(),
-        &[
-            "run",
-            file.to_str().unwrap(),
-            "--no-record",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    ));
-    let s = json(&out.join("summary.json"));
+    let s = run_to(dir.path(), &file, &out);
     assert_eq!(s["source"], "utias");
     // Started at the first true pose: no error at step 0, and the truth gives a pose error and NEES later on.
     let mut rows = csv::Reader::from_path(out.join("steps.csv")).unwrap();
@@ -405,23 +395,8 @@ fn export_command_writes_a_data_set_that_runs() {
         exported.display().to_string()
     );
     let file = write(dir.path(), "replay.toml", &text);
-    let out = dir.path().join("out");
-    ok(&ekfslam(
-        dir.path(),
-        &[
-            "run",
-            file.to_str().unwrap(),
-            "--no-record",
-            "--out",
-            out.to_str().unwrap(),
-        ],
-    ));
-    assert!(
-        json(&out.join("summary.json"))["landmarks_mapped"]
-            .as_u64()
-            .unwrap()
-            > 0
-    );
+    let summary = run_to(dir.path(), &file, &dir.path().join("out"));
+    assert!(summary["landmarks_mapped"].as_u64().unwrap() > 0);
     let fb = dir.path().join("fb");
     ok(&ekfslam(
         dir.path(),

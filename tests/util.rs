@@ -13,6 +13,21 @@ pub fn scenario(name: &str) -> PathBuf {
     root().join("scenarios").join(format!("{name}.toml"))
 }
 
+/// `ekfslam run SCENARIO --no-record --out OUT` must succeed; returns OUT's `summary.json`.
+pub fn run_to(cwd: &Path, scenario: &Path, out: &Path) -> serde_json::Value {
+    ok(&ekfslam(
+        cwd,
+        &[
+            "run",
+            scenario.to_str().unwrap(),
+            "--no-record",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ));
+    json(&out.join("summary.json"))
+}
+
 /// Runs the binary with `args` in `cwd` (never opens a viewer: tests always pass --save, --out or --no-record).
 pub fn ekfslam(cwd: &Path, args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_ekfslam"))

@@ -187,16 +187,7 @@ fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
     };
     let outcome = mc::run(&req)?;
     println!("{}", mc::format_summary(&outcome.summary, &outcome.timing));
-    for f in &outcome.files {
-        println!("wrote {}", f.display());
-    }
-    if let Some(rrd) = &outcome.rrd {
-        println!(
-            "wrote {} — open it with `rerun {}`",
-            rrd.display(),
-            rrd.display()
-        );
-    }
+    print_outputs(&outcome.files, outcome.rrd.as_deref());
     let consistent = outcome.summary.verdict == mc::Verdict::Consistent;
     Ok(if args.check && !consistent {
         ExitCode::from(1)
@@ -281,15 +272,16 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         eprint!("\r");
     }
     println!("{}", app::format_summary(&outcome.summary, &outcome.timing));
-    for f in &outcome.files {
+    print_outputs(&outcome.files, outcome.rrd.as_deref());
+    Ok(())
+}
+
+fn print_outputs(files: &[PathBuf], rrd: Option<&std::path::Path>) {
+    for f in files {
         println!("wrote {}", f.display());
     }
-    if let Some(rrd) = &outcome.rrd {
-        println!(
-            "wrote {} — open it with `rerun {}` (viewer: `pip install rerun-sdk==0.36.3`)",
-            rrd.display(),
-            rrd.display()
-        );
+    if let Some(rrd) = rrd {
+        let r = rrd.display();
+        println!("wrote {r} — open it with `rerun {r}` (viewer: `pip install rerun-sdk==0.36.3`)");
     }
-    Ok(())
 }

@@ -55,6 +55,9 @@ fn invalid_cases() -> Vec<(&'static str, String, &'static str)> {
             ),
             "obstacle",
         ),
+        ("anonymous sensing with known-id association", base.replace("report_ids = true", "report_ids = false"), "sensor.report_ids = false at bad.toml:"),
+        ("a name that is not a file name", base.replace("name = \"square\"", "name = \"../x\""), "name = \"../x\" at bad.toml:4:8: must be letters"),
+        ("grid upside down", base.replace("layout = \"boundary\"\ncount = 8\ninset = 0.0", "layout = \"grid\"\nmin = [0.0, 0.0]\nmax = [-1.0, 1.0]\nnx = 2\nny = 2"), "world.landmarks.max.0 = -1.0 at bad.toml:"),
         ("missing plan", base.replace("[plan]\nkind = \"square\"\nside = 0.5\nlaps = 3\ncorners = \"rotate\"\ncounter_clockwise = true\n", ""), "plan"),
     ]
 }
@@ -113,6 +116,25 @@ fn bad_scenario_or_bad_set_exits_nonzero_and_writes_nothing() {
     assert!(!o.status.success());
     assert!(
         stderr(&o).contains("unknown field `nope`"),
+        "{}",
+        stderr(&o)
+    );
+    // An array element can be set, and is checked like the file.
+    let o = ekfslam(
+        dir.path(),
+        &["run", "square", "--set", "robot.alphas.7=1", "--no-record"],
+    );
+    assert!(
+        stderr(&o).contains("`robot.alphas` has 6 elements; `7` is not one of 0..6"),
+        "{}",
+        stderr(&o)
+    );
+    let o = ekfslam(
+        dir.path(),
+        &["run", "square", "--set", "robot.alphas.0=-1", "--no-record"],
+    );
+    assert!(
+        stderr(&o).contains("robot.alphas.0 = -1.0 at --set robot.alphas.0=-1: must be >= 0"),
         "{}",
         stderr(&o)
     );

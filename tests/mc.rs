@@ -81,6 +81,89 @@ fn an_overconfident_filter_is_reported_optimistic_and_a_pessimistic_one_pessimis
 }
 
 #[test]
+fn understated_motion_noise_makes_the_pose_nees_optimistic() {
+    // The nonlinear square run with the filter assuming a sixteenth of the true motion variance.
+    let dir = tmp();
+    let out = dir.path().join("mc");
+    let (runs, steps) = if full() { ("50", "600") } else { ("20", "200") };
+    let alphas = "filter.alphas=[0.000625, 0.0000625, 0.000625, 0.000625, 0.00003125, 0.00003125]";
+    ok(&ekfslam(
+        dir.path(),
+        &[
+            "mc",
+            "square",
+            "--runs",
+            runs,
+            "--steps",
+            steps,
+            "--set",
+            alphas,
+            "--no-record",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ));
+    let s = json(&out.join("mc_summary.json"));
+    assert_eq!(verdict_of(&s, "pose_nees"), "optimistic", "{s:#}");
+    assert_eq!(s["verdict"], "optimistic");
+}
+
+#[test]
+fn studies_that_cannot_be_judged_are_refused() {
+    let dir = tmp();
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "mc",
+            scenario("freiburg").to_str().unwrap(),
+            "--runs",
+            "3",
+            "--no-record",
+        ],
+    );
+    assert!(
+        !o.status.success() && stderr(&o).contains("needs a simulated scenario"),
+        "{}",
+        stderr(&o)
+    );
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "mc",
+            "square",
+            "--runs",
+            "3",
+            "--set",
+            "noise_free=true",
+            "--no-record",
+        ],
+    );
+    assert!(
+        !o.status.success() && stderr(&o).contains("noise-free"),
+        "{}",
+        stderr(&o)
+    );
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "mc",
+            "square",
+            "--runs",
+            "3",
+            "--confidence",
+            "0.3",
+            "--no-record",
+        ],
+    );
+    assert!(
+        !o.status.success() && stderr(&o).contains("must be in (0.5, 1)"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(files_in(dir.path()).is_empty());
+}
+
+#[test]
 fn check_flag_gates_on_the_verdict() {
     let dir = tmp();
     let file = write(
@@ -204,6 +287,12 @@ fn mc_summary_has_the_documented_fields_and_every_run_repeats_with_its_seed() {
         assert!(!s[key].is_null(), "{key} missing in {s:#}");
     }
     assert_eq!(s["dof"], 3);
+    for seed in s["seeds"].as_array().unwrap() {
+        assert!(
+            seed.as_u64().unwrap() <= i64::MAX as u64,
+            "a run seed must be usable as --seed: {seed}"
+        );
+    }
     let (lo, hi) = average_bounds(9.0, 3, 0.95);
     assert_eq!(s["bounds"][0].as_f64().unwrap(), lo);
     assert_eq!(s["bounds"][1].as_f64().unwrap(), hi);

@@ -108,7 +108,7 @@ steps = {steps}
 
 [world]
 arena_min = [-12.0, -6.0]
-arena_max = [12.0, 6.0]
+arena_max = [16.0, 6.0]
 
 [world.landmarks]
 layout = "grid"

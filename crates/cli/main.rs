@@ -48,7 +48,7 @@ struct McArgs {
     /// Worker threads (default: one per core). Results are bit-identical for any value.
     #[arg(long)]
     threads: Option<usize>,
-    /// Confidence of the two-sided χ² bounds, in (0, 1).
+    /// Confidence of the two-sided χ² bounds, in (0.5, 1).
     #[arg(long, default_value_t = 0.95)]
     confidence: f64,
     /// Exit with code 1 when the overall verdict is not `consistent`.
@@ -165,12 +165,6 @@ fn main() -> ExitCode {
 }
 
 fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
-    anyhow::ensure!(args.runs >= 1, "--runs must be >= 1");
-    anyhow::ensure!(
-        args.confidence > 0.0 && args.confidence < 1.0,
-        "--confidence {} must be in (0, 1), e.g. 0.95",
-        args.confidence
-    );
     let s = args.scenario;
     let req = mc::McRequest {
         scenario: s.scenario,

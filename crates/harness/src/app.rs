@@ -41,6 +41,9 @@ pub enum AppError {
     Output(#[from] OutputError),
     #[error(transparent)]
     Recorder(#[from] rec::RecorderError),
+    /// A request that cannot be carried out as asked.
+    #[error("{0}")]
+    Invalid(String),
 }
 
 /// Reads a scenario from a file, or a built-in one by name when no such file exists.
@@ -179,12 +182,13 @@ pub struct RunOutcome {
 pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcome, AppError> {
     let s = load_scenario(&req.scenario, req.seed, req.steps, &req.sets)?;
     let mut source = make_source(&s, s.seed).map_err(|e| setup_error(&req.scenario, e))?;
-    let sink = match (&req.sink, &req.out) {
-        _ if req.no_record => None,
-        (Some(sink), _) => Some(sink.clone()),
-        (None, Some(dir)) => Some(rec::Sink::Save(dir.join(format!("{}.rrd", s.name)))),
-        (None, None) => Some(rec::Sink::Save(PathBuf::from(format!("{}.rrd", s.name)))),
-    };
+    let default = Some(PathBuf::from(format!("{}.rrd", s.name)));
+    let sink = resolve_sink(
+        req.sink.as_ref(),
+        req.out.as_deref(),
+        req.no_record,
+        default,
+    );
     if let Some(dir) = &req.out {
         output::create_dir(dir)?;
     }
@@ -247,6 +251,23 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
         rrd,
         files,
     })
+}
+
+/// Where a recording goes: the sink asked for; else `default_file` inside `--out` (or as it is without `--out`,
+/// when there is one); nothing with `--no-record`.
+pub fn resolve_sink(
+    asked: Option<&rec::Sink>,
+    out: Option<&Path>,
+    no_record: bool,
+    default_file: Option<PathBuf>,
+) -> Option<rec::Sink> {
+    match (asked, out, default_file) {
+        _ if no_record => None,
+        (Some(sink), _, _) => Some(sink.clone()),
+        (None, Some(dir), Some(f)) => Some(rec::Sink::Save(dir.join(f))),
+        (None, None, Some(f)) => Some(rec::Sink::Save(f)),
+        (None, _, None) => None,
+    }
 }
 
 fn source_name(s: &Scenario) -> &'static str {

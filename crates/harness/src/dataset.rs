@@ -14,8 +14,8 @@ use crate::source::{Sighting, Source, SourceError, StepInput};
 /// Opens the data set a scenario names.
 pub fn open(s: &Scenario, d: &Dataset) -> Result<Box<dyn Source>, SourceError> {
     match d.format {
-        DatasetFormat::Freiburg => Ok(Box::new(FreiburgSource::open(d)?)),
-        DatasetFormat::Utias => Ok(Box::new(UtiasSource::open(s, d)?)),
+        DatasetFormat::Freiburg => Ok(Box::new(FreiburgSource::open(d, s.dt)?)),
+        DatasetFormat::Utias => Ok(Box::new(UtiasSource::open(d)?)),
     }
 }
 
@@ -25,10 +25,12 @@ pub struct FreiburgSource {
     truth: BTreeMap<u64, [f64; 2]>,
     warnings: Vec<Warning>,
     k: u64,
+    /// The format has no time stamps: step k is shown at k·dt.
+    dt: f64,
 }
 
 impl FreiburgSource {
-    pub fn open(d: &Dataset) -> Result<Self, SourceError> {
+    pub fn open(d: &Dataset, dt: f64) -> Result<Self, SourceError> {
         let path = d
             .sensor_data
             .as_deref()
@@ -46,6 +48,7 @@ impl FreiburgSource {
             truth,
             warnings: log.warnings,
             k: 0,
+            dt,
         })
     }
 }
@@ -62,8 +65,7 @@ impl Source for FreiburgSource {
         self.k += 1;
         let o = step.odometry;
         Some(StepInput {
-            // The format has no time stamps: one step per odometry record.
-            time: self.k as f64,
+            time: self.k as f64 * self.dt,
             control: ekf::Control::Odometry {
                 rot1: o.rot1,
                 trans: o.trans,
@@ -81,7 +83,6 @@ impl Source for FreiburgSource {
                     truth: None,
                 })
                 .collect(),
-            scanned: true,
             true_pose: None,
             bumped: false,
         })
@@ -102,12 +103,14 @@ pub struct UtiasSource {
     warnings: Vec<Warning>,
     initial: Option<[f64; 3]>,
     start_from_truth: bool,
+    /// Time of the first odometry row: step times are shown relative to it.
+    t0: f64,
     /// Skipped measurements: of other robots, with unknown barcodes, before the first odometry row.
     skipped: (usize, usize, usize),
 }
 
 impl UtiasSource {
-    pub fn open(_s: &Scenario, d: &Dataset) -> Result<Self, SourceError> {
+    pub fn open(d: &Dataset) -> Result<Self, SourceError> {
         let dir = d
             .dir
             .as_deref()
@@ -127,8 +130,8 @@ impl UtiasSource {
             .iter()
             .map(|l| (u64::from(l.subject), [l.x, l.y]))
             .collect();
-        let t0 = replay.steps.first().map(|s| s.time - s.dt);
-        let initial = t0.and_then(|t| interpolate(&groundtruth, t));
+        let t0 = replay.steps.first().map_or(0.0, |s| s.time - s.dt);
+        let initial = interpolate(&groundtruth, t0);
         if start_from_truth && initial.is_none() {
             return Err(SourceError::Invalid(
                 "dataset.initial_pose_from_groundtruth is set, but the log has no ground truth at its start".into(),
@@ -146,6 +149,7 @@ impl UtiasSource {
             warnings,
             initial,
             start_from_truth,
+            t0,
             skipped,
         })
     }
@@ -168,7 +172,7 @@ impl Source for UtiasSource {
     fn next_step(&mut self, _estimate: [f64; 3]) -> Option<StepInput> {
         let step = self.steps.next()?;
         Some(StepInput {
-            time: step.time,
+            time: step.time - self.t0,
             control: ekf::Control::Velocity {
                 v: step.v,
                 omega: step.omega,
@@ -186,7 +190,6 @@ impl Source for UtiasSource {
                     truth: Some(ekfslam_sim::DetectionSource::Landmark(s.subject)),
                 })
                 .collect(),
-            scanned: !step.sightings.is_empty(),
             true_pose: interpolate(&self.groundtruth, step.time),
             bumped: false,
         })

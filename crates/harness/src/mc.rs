@@ -17,17 +17,18 @@ use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::app::{self, AppError, VERSION};
-use crate::metrics::StepRow;
+use crate::metrics::{StepRow, mean, rms};
 use crate::output;
 use crate::runner::{self, RunOptions};
 use crate::scenario::{Override, Scenario};
 
-/// The seed of run `index` for a base seed: a SplitMix64 mix, so that nearby bases give unrelated run seeds.
+/// The seed of run `index` for a base seed: a SplitMix64 mix, so that nearby bases give unrelated run seeds, kept
+/// to 63 bits so that every run seed is a TOML integer (`ekfslam run --seed` repeats the run).
 pub fn run_seed(base: u64, index: usize) -> u64 {
     let mut z = base.wrapping_add((index as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-    z ^ (z >> 31)
+    (z ^ (z >> 31)) >> 1
 }
 
 /// What `ekfslam mc` is asked to do.
@@ -59,6 +60,11 @@ pub enum Statistic {
 }
 
 impl Statistic {
+    /// Whether every live run must have a value at every step (a pose covariance is positive definite throughout a
+    /// sound run; a map or a re-observation may simply not exist yet).
+    fn always_defined(self) -> bool {
+        matches!(self, Self::PoseNees | Self::PositionNees)
+    }
     pub const ALL: [Statistic; 4] = [Self::PoseNees, Self::PositionNees, Self::MapNees, Self::Nis];
     pub fn name(self) -> &'static str {
         match self {
@@ -84,6 +90,8 @@ impl Statistic {
 pub struct StepStat {
     /// Runs contributing.
     pub runs: usize,
+    /// Runs alive at this step without a value although the statistic is always defined in a sound run.
+    pub missing: usize,
     /// Average over the contributing runs.
     pub mean: Option<f64>,
     /// Total dof D over the contributing runs.
@@ -109,14 +117,19 @@ pub enum Verdict {
     Pessimistic,
     /// No step had a value (e.g. the pose NEES of a filter whose heading variance is exactly zero).
     NoData,
+    /// Some runs had a value where others had none (a covariance that stopped being positive definite): the
+    /// averages would describe only the healthy runs.
+    Degenerate,
 }
 
 /// The rule, printed with every verdict.
 pub fn verdict_rule(confidence: f64) -> String {
     format!(
-        "consistent when at least {:.0} % of the steps lie inside the two-sided {:.0} % bounds (1 − 2α); otherwise \
-         optimistic when more steps lie above the upper bound than below the lower, else pessimistic; overall: \
-         consistent when every statistic with data is, else optimistic if any is, else pessimistic",
+        "consistent when at least {:.0} % of the steps lie inside the two-sided {:.0} % bounds (1 − 2α) and the \
+         average does not end with more than α·n steps in a row above the upper bound; otherwise optimistic when \
+         more steps lie above the upper bound than below the lower, else pessimistic; degenerate when some runs lack \
+         a pose or position NEES where others have one; overall: consistent when every statistic with data is, else \
+         degenerate or optimistic if any is, else pessimistic",
         100.0 * inside_threshold(confidence),
         100.0 * confidence
     )
@@ -141,6 +154,8 @@ pub struct StatSummary {
     pub fraction_below: Option<f64>,
     /// First step from which the average stays above the upper bound to the end, if any.
     pub stays_above_from_step: Option<u64>,
+    /// Steps at which some live runs had no value (always 0 for a sound run of the pose and position NEES).
+    pub steps_with_missing_runs: usize,
     pub verdict: Verdict,
 }
 
@@ -260,6 +275,26 @@ fn run_one(s: &Scenario, seed: u64) -> Result<RunTrace, AppError> {
 /// Runs the Monte-Carlo study.
 pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
     let s = app::load_scenario(&req.scenario, req.seed, req.steps, &req.sets)?;
+    if s.dataset.is_some() {
+        return Err(AppError::Invalid(
+            "a Monte-Carlo study needs a simulated scenario: every replay of a data set is the same run".into(),
+        ));
+    }
+    if s.noise_free {
+        return Err(AppError::Invalid(
+            "a Monte-Carlo study of a noise-free scenario repeats one run: set noise_free = false"
+                .into(),
+        ));
+    }
+    if req.runs == 0 {
+        return Err(AppError::Invalid("--runs must be >= 1".into()));
+    }
+    if !(req.confidence > 0.5 && req.confidence < 1.0) {
+        return Err(AppError::Invalid(format!(
+            "--confidence {} must be in (0.5, 1): below 0.5 the bounds leave out most of a consistent filter's values",
+            req.confidence
+        )));
+    }
     let base = s.seed;
     let seeds: Vec<u64> = (0..req.runs).map(|i| run_seed(base, i)).collect();
     // Fail early (before any thread starts or file is written) if the scenario cannot be set up.
@@ -303,12 +338,17 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
     };
 
     let mut files = Vec::new();
-    let sink = match (&req.sink, &req.out) {
-        _ if req.no_record => None,
-        (Some(sink), _) => Some(sink.clone()),
-        (None, Some(dir)) => Some(rec::Sink::Save(dir.join(format!("{}-mc.rrd", s.name)))),
-        (None, None) => None,
-    };
+    // Without a sink asked for, a study is recorded only beside its files.
+    let default = req
+        .out
+        .as_ref()
+        .map(|_| PathBuf::from(format!("{}-mc.rrd", s.name)));
+    let sink = app::resolve_sink(
+        req.sink.as_ref(),
+        req.out.as_deref(),
+        req.no_record,
+        default,
+    );
     if let Some(dir) = &req.out {
         output::create_dir(dir)?;
     }
@@ -385,28 +425,33 @@ impl StepTable {
                         m += 1;
                     }
                 }
+                let missing = if st.always_defined() {
+                    rows.len() - m
+                } else {
+                    0
+                };
                 if m == 0 {
-                    return StepStat::default();
+                    return StepStat {
+                        missing,
+                        ..StepStat::default()
+                    };
                 }
                 let (lo, hi) = ekf::nees::average_bounds(dof as f64, m, confidence);
                 StepStat {
                     runs: m,
+                    missing,
                     mean: Some(sum / m as f64),
                     dof,
                     lo: Some(lo),
                     hi: Some(hi),
                 }
             });
-            let rms = |v: Vec<f64>| {
-                (!v.is_empty())
-                    .then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt())
-            };
             table.steps.push(k);
             table.runs.push(rows.len());
             table.stats.push(stats);
             table.rmse.push((
-                rms(rows.iter().filter_map(|r| r.position_error).collect()),
-                rms(rows.iter().filter_map(|r| r.heading_error).collect()),
+                rms(rows.iter().filter_map(|r| r.position_error)),
+                rms(rows.iter().filter_map(|r| r.heading_error)),
             ));
         }
         table
@@ -441,22 +486,33 @@ impl StepTable {
                 break;
             }
         }
+        let trailing_above = judged
+            .iter()
+            .rev()
+            .take_while(|(_, m, _, hi, _)| m > hi)
+            .count();
+        let diverges_at_end = trailing_above as f64 > (1.0 - confidence) * n as f64;
+        let steps_with_missing_runs = self
+            .column(st)
+            .filter(|(_, s)| s.missing > 0 && s.runs > 0)
+            .count();
         let verdict = match frac(inside) {
+            _ if steps_with_missing_runs > 0 => Verdict::Degenerate,
             None => Verdict::NoData,
-            Some(f) if f >= inside_threshold(confidence) => Verdict::Consistent,
+            Some(f) if f >= inside_threshold(confidence) && !diverges_at_end => Verdict::Consistent,
             Some(_) if above > below => Verdict::Optimistic,
             Some(_) => Verdict::Pessimistic,
         };
-        let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
         StatSummary {
             statistic: st,
-            anees: mean(judged.iter().map(|j| j.1).collect()),
-            anees_per_dof: mean(judged.iter().map(|j| j.1 / j.4).collect()),
+            anees: mean(judged.iter().map(|j| j.1)),
+            anees_per_dof: mean(judged.iter().map(|j| j.1 / j.4)),
             steps_judged: n,
             fraction_in_bounds: frac(inside),
             fraction_above: frac(above),
             fraction_below: frac(below),
             stays_above_from_step,
+            steps_with_missing_runs,
             verdict,
         }
     }
@@ -515,6 +571,8 @@ fn summarise(
         Verdict::NoData
     } else if judged.iter().all(|v| *v == Verdict::Consistent) {
         Verdict::Consistent
+    } else if judged.contains(&Verdict::Degenerate) {
+        Verdict::Degenerate
     } else if judged.contains(&Verdict::Optimistic) {
         Verdict::Optimistic
     } else {
@@ -523,9 +581,6 @@ fn summarise(
     let get =
         |st: Statistic| &statistics[Statistic::ALL.iter().position(|s| *s == st).unwrap_or(0)];
     let all_rows = || traces.iter().flat_map(|t| t.rows.iter().skip(1));
-    let rms = |v: Vec<f64>| {
-        (!v.is_empty()).then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt())
-    };
     let abs: Vec<[f64; 2]> = traces
         .iter()
         .flat_map(|t| t.landmark_abs.iter().copied())
@@ -555,8 +610,8 @@ fn summarise(
         fraction_in_bounds: get(Statistic::PoseNees).fraction_in_bounds,
         verdict,
         rule: verdict_rule(req.confidence),
-        position_rmse_m: rms(all_rows().filter_map(|r| r.position_error).collect()),
-        heading_rmse_rad: rms(all_rows().filter_map(|r| r.heading_error).collect()),
+        position_rmse_m: rms(all_rows().filter_map(|r| r.position_error)),
+        heading_rmse_rad: rms(all_rows().filter_map(|r| r.heading_error)),
         landmark_mae_m: mae,
         runs_with_bumps: bumped_seeds.len(),
         bumped_seeds,

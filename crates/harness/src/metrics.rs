@@ -8,6 +8,22 @@ use ekfslam_ekf as ekf;
 use nalgebra::{Matrix2, Vector2, Vector3};
 use serde::Serialize;
 
+/// Root mean square; `None` for no values.
+pub fn rms(values: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let (sum, n) = values
+        .into_iter()
+        .fold((0.0, 0usize), |(s, n), v| (s + v * v, n + 1));
+    (n > 0).then(|| (sum / n as f64).sqrt())
+}
+
+/// Arithmetic mean; `None` for no values.
+pub fn mean(values: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let (sum, n) = values
+        .into_iter()
+        .fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+    (n > 0).then(|| sum / n as f64)
+}
+
 /// One row of `steps.csv`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StepRow {
@@ -189,10 +205,6 @@ impl Metrics {
     /// Computes the end-of-run numbers from the final state.
     pub fn finish(&mut self, filter: &dyn ekf::SlamFilter) {
         let rows = &self.rows[1.min(self.rows.len())..];
-        let rms = |v: Vec<f64>| {
-            (!v.is_empty()).then(|| (v.iter().map(|e| e * e).sum::<f64>() / v.len() as f64).sqrt())
-        };
-        let mean = |v: Vec<f64>| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
         let mut landmarks = Vec::new();
         let (mut abs, mut sq) = ([Vec::new(), Vec::new()], Vec::new());
         for &id in filter.landmark_ids() {
@@ -218,14 +230,14 @@ impl Metrics {
         let [ax, ay] = abs;
         self.totals = Some(Totals {
             steps: rows.last().map_or(0, |r| r.step),
-            pose_rmse_m: rms(rows.iter().filter_map(|r| r.position_error).collect()),
-            heading_rmse_rad: rms(rows.iter().filter_map(|r| r.heading_error).collect()),
+            pose_rmse_m: rms(rows.iter().filter_map(|r| r.position_error)),
+            heading_rmse_rad: rms(rows.iter().filter_map(|r| r.heading_error)),
             landmark_mae_m: mean(ax).zip(mean(ay)).map(|(x, y)| [x, y]),
             landmark_rmse_m: rms(sq),
             landmarks_mapped: filter.landmark_ids().len(),
             final_pose: [pose[0], pose[1], pose[2]],
             final_pose_nees: self.rows.last().and_then(|r| r.pose_nees),
-            mean_pose_nees: mean(rows.iter().filter_map(|r| r.pose_nees).collect()),
+            mean_pose_nees: mean(rows.iter().filter_map(|r| r.pose_nees)),
             mean_nis: (self.nis_count > 0).then(|| self.nis_sum / self.nis_count as f64),
             observations_used: rows.iter().map(|r| r.updated).sum(),
             landmarks_initialised: rows.iter().map(|r| r.initialised).sum(),

@@ -630,16 +630,39 @@ fn apply_override(table: &mut toml::Table, o: &Override) -> Result<(), ScenarioE
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(o.value.clone()));
     let parts: Vec<&str> = o.key.split('.').collect();
-    let (last, parents) = parts
-        .split_last()
-        .expect("a validated key has at least one part");
     let mut cursor = table;
-    for (i, part) in parents.iter().enumerate() {
-        let entry = cursor
-            .entry(part.to_string())
-            .or_insert_with(|| toml::Value::Table(toml::Table::new()));
-        cursor = match entry {
-            toml::Value::Table(t) => t,
+    for (i, part) in parts.iter().enumerate() {
+        let last = i + 1 == parts.len();
+        // Tables are created on the way; an array element (`robot.initial_pose.2`) must exist.
+        let slot: &mut toml::Value = if last {
+            cursor.insert(part.to_string(), value.clone());
+            return Ok(());
+        } else {
+            cursor
+                .entry(part.to_string())
+                .or_insert_with(|| toml::Value::Table(toml::Table::new()))
+        };
+        match slot {
+            toml::Value::Table(t) => cursor = t,
+            toml::Value::Array(a) if i + 2 == parts.len() => {
+                let index = parts[i + 1];
+                let len = a.len();
+                let element = index
+                    .parse::<usize>()
+                    .ok()
+                    .and_then(|k| a.get_mut(k))
+                    .ok_or_else(|| {
+                        ScenarioError::one(
+                            o.label(),
+                            format!(
+                                "`{}` has {len} elements; `{index}` is not one of 0..{len}",
+                                parts[..=i].join(".")
+                            ),
+                        )
+                    })?;
+                *element = value;
+                return Ok(());
+            }
             _ => {
                 return Err(ScenarioError::one(
                     o.label(),
@@ -650,9 +673,8 @@ fn apply_override(table: &mut toml::Table, o: &Override) -> Result<(), ScenarioE
                     ),
                 ));
             }
-        };
+        }
     }
-    cursor.insert(last.to_string(), value);
     Ok(())
 }
 
@@ -784,8 +806,23 @@ impl Scenario {
         let mut c = Checks {
             problems: Vec::new(),
         };
-        if self.name.trim().is_empty() {
-            c.fail("name", "must not be empty");
+        let name_ok = |n: &str| {
+            !n.is_empty()
+                && !n.starts_with('.')
+                && n.chars()
+                    .all(|ch| ch.is_ascii_alphanumeric() || "-_.".contains(ch))
+        };
+        if !name_ok(&self.name) {
+            c.fail(
+                "name",
+                "must be letters, digits, '-', '_' or '.' (not first): it names output files",
+            );
+        }
+        if self.seed > i64::MAX as u64 {
+            c.fail(
+                "seed",
+                format!("must be in [0, {}] (a TOML integer)", i64::MAX),
+            );
         }
         c.in_range("dt", self.dt, 0.0, 10.0, true, false);
         if self.steps == 0 {
@@ -820,6 +857,26 @@ impl Scenario {
                 "dataset",
                 "a scenario replays a [dataset] or simulates a [world] with a [plan], not both",
             );
+        }
+        if !self.sensor.report_ids
+            && self.filter.association == Association::KnownIds
+            && self.dataset.is_none()
+        {
+            c.fail(
+                "sensor.report_ids",
+                "anonymous detections need a data association other than \"known_ids\" (the only one so far): set report_ids = true",
+            );
+        }
+        match (self.dataset.as_ref().map(|d| d.format), self.filter.motion_noise) {
+            (Some(DatasetFormat::Freiburg), MotionNoiseKind::Alphas) => c.fail(
+                "filter.motion_noise",
+                "the freiburg format records odometry increments: use \"additive\" with filter.additive_r",
+            ),
+            (Some(DatasetFormat::Utias), MotionNoiseKind::Additive) => c.fail(
+                "filter.motion_noise",
+                "utias logs are replayed in intervals of varying length, where a fixed R per step is meaningless: use \"alphas\"",
+            ),
+            _ => {}
         }
         if self.output.loop_closure_gap == 0 {
             c.fail("output.loop_closure_gap", "must be >= 1");
@@ -879,7 +936,14 @@ impl Sensor {
         c.non_negative("sensor.sigma_bearing_deg", self.sigma_bearing_deg);
         c.non_negative("sensor.sigma_xy", self.sigma_xy);
         c.in_range("sensor.p_detect", self.p_detect, 0.0, 1.0, false, false);
-        c.non_negative("sensor.clutter_rate", self.clutter_rate);
+        c.in_range(
+            "sensor.clutter_rate",
+            self.clutter_rate,
+            0.0,
+            ekfslam_sim::MAX_CLUTTER_RATE,
+            false,
+            false,
+        );
         if self.period == 0 {
             c.fail(
                 "sensor.period",
@@ -921,6 +985,8 @@ impl Filter {
 
 impl World {
     fn check(&self, c: &mut Checks) {
+        let half_side = 0.5
+            * (self.arena_max[0] - self.arena_min[0]).min(self.arena_max[1] - self.arena_min[1]);
         c.point("world.arena_min", self.arena_min);
         c.point("world.arena_max", self.arena_max);
         for i in 0..2 {
@@ -977,7 +1043,7 @@ impl World {
                 if *count == 0 {
                     c.fail(format!("{key}.count"), "must be >= 1");
                 }
-                c.non_negative(&format!("{key}.inset"), *inset);
+                c.in_range(&format!("{key}.inset"), *inset, 0.0, half_side, false, true);
             }
             Landmarks::Ring {
                 center,
@@ -993,6 +1059,14 @@ impl World {
             Landmarks::Grid { min, max, nx, ny } => {
                 c.point(&format!("{key}.min"), *min);
                 c.point(&format!("{key}.max"), *max);
+                for i in 0..2 {
+                    if max[i] < min[i] {
+                        c.fail(
+                            format!("{key}.max.{i}"),
+                            format!("must be >= {key}.min.{i} ({})", min[i]),
+                        );
+                    }
+                }
                 if *nx == 0 || *ny == 0 {
                     c.fail(format!("{key}.nx"), "nx and ny must be >= 1");
                 }
@@ -1006,7 +1080,14 @@ impl World {
                     c.fail(format!("{key}.count"), "must be >= 1");
                 }
                 c.non_negative(&format!("{key}.min_spacing"), *min_spacing);
-                c.non_negative(&format!("{key}.margin"), *margin);
+                c.in_range(
+                    &format!("{key}.margin"),
+                    *margin,
+                    0.0,
+                    half_side,
+                    false,
+                    true,
+                );
             }
         }
     }

@@ -26,8 +26,6 @@ pub struct StepInput {
     pub control: ekf::Control,
     /// The step's sensor report (empty when the sensor did not fire).
     pub sightings: Vec<Sighting>,
-    /// Whether the sensor fired this step (a scan may fire and see nothing).
-    pub scanned: bool,
     /// True pose after the step, when known.
     pub true_pose: Option<[f64; 3]>,
     /// The robot hit a wall or an obstacle in this step: the motion model did not hold.
@@ -122,9 +120,9 @@ impl Source for SimSource {
         };
         let u = self.controller.control(steer_by, self.dt)?;
         let step = self.sim.step(u);
-        let scan = self.sim.scan();
-        let scanned = scan.is_some();
-        let sightings = scan
+        let sightings = self
+            .sim
+            .scan()
             .map(|scan| {
                 scan.detections
                     .iter()
@@ -145,7 +143,6 @@ impl Source for SimSource {
                 dt: self.dt,
             },
             sightings,
-            scanned,
             true_pose: Some(from_sim_pose(step.pose)),
             bumped: step.bumped,
         })

@@ -18,7 +18,7 @@ mod simulator;
 mod world;
 
 pub use config::{
-    Landmark, LandmarkLayout, MeasurementKind, Obstacle, RobotConfig, SensorConfig, SimConfig,
+    Landmark, LandmarkLayout, MAX_CLUTTER_RATE, MeasurementKind, Obstacle, RobotConfig, SensorConfig, SimConfig,
     WorldConfig,
 };
 pub use error::{PoseSource, SimError};

@@ -18,8 +18,8 @@ mod simulator;
 mod world;
 
 pub use config::{
-    Landmark, LandmarkLayout, MAX_CLUTTER_RATE, MeasurementKind, Obstacle, RobotConfig, SensorConfig, SimConfig,
-    WorldConfig,
+    Landmark, LandmarkLayout, MAX_CLUTTER_RATE, MeasurementKind, Obstacle, RobotConfig,
+    SensorConfig, SimConfig, WorldConfig,
 };
 pub use error::{PoseSource, SimError};
 pub use motion::{arc_motion, motion_noise_variances};

@@ -111,55 +111,23 @@ fn understated_motion_noise_makes_the_pose_nees_optimistic() {
 #[test]
 fn studies_that_cannot_be_judged_are_refused() {
     let dir = tmp();
-    let o = ekfslam(
-        dir.path(),
-        &[
-            "mc",
-            scenario("freiburg").to_str().unwrap(),
-            "--runs",
-            "3",
-            "--no-record",
-        ],
-    );
-    assert!(
-        !o.status.success() && stderr(&o).contains("needs a simulated scenario"),
-        "{}",
-        stderr(&o)
-    );
-    let o = ekfslam(
-        dir.path(),
-        &[
-            "mc",
-            "square",
-            "--runs",
-            "3",
-            "--set",
-            "noise_free=true",
-            "--no-record",
-        ],
-    );
-    assert!(
-        !o.status.success() && stderr(&o).contains("noise-free"),
-        "{}",
-        stderr(&o)
-    );
-    let o = ekfslam(
-        dir.path(),
-        &[
-            "mc",
-            "square",
-            "--runs",
-            "3",
-            "--confidence",
-            "0.3",
-            "--no-record",
-        ],
-    );
-    assert!(
-        !o.status.success() && stderr(&o).contains("must be in (0.5, 1)"),
-        "{}",
-        stderr(&o)
-    );
+    let freiburg = scenario("freiburg").display().to_string();
+    let cases: [(&[&str], &str); 3] = [
+        (&[freiburg.as_str()], "needs a simulated scenario"),
+        (&["square", "--set", "noise_free=true"], "noise-free"),
+        (&["square", "--confidence", "0.3"], "must be in (0.5, 1)"),
+    ];
+    for (extra, expected) in cases {
+        let mut args = vec!["mc"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--runs", "3", "--no-record"]);
+        let o = ekfslam(dir.path(), &args);
+        assert!(
+            !o.status.success() && stderr(&o).contains(expected),
+            "{args:?}: {}",
+            stderr(&o)
+        );
+    }
     assert!(files_in(dir.path()).is_empty());
 }
 

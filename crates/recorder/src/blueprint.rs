@@ -9,14 +9,15 @@ use rerun::blueprint::{
 use crate::paths;
 
 /// The layout for what has been logged so far: the single-run views when a world was logged, one time-series
-/// view per Monte-Carlo series name; both as tabs when there are both. `None` when there is nothing to lay out.
+/// view per Monte-Carlo series name; both as tabs when there are both, the Monte-Carlo one first (a study's
+/// recording is about its statistics; the single run is there to look at one run). `None` when there is nothing.
 pub fn layout(with_world: bool, mc_names: &[String]) -> Option<Blueprint> {
     let run = with_world.then(run_layout);
     let mc = (!mc_names.is_empty()).then(|| mc_layout(mc_names));
     let root: ContainerLike = match (run, mc) {
         (Some(run), Some(mc)) => Tabs::new([
-            run.with_name("run").into(),
             mc.with_name("Monte-Carlo").into(),
+            run.with_name("run").into(),
         ])
         .into(),
         (Some(run), None) => run.into(),

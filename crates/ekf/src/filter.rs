@@ -34,6 +34,23 @@ enum Linearisation<'a> {
     },
 }
 
+/// A true pose and one true landmark position.
+type TruePair = (Vector3<Real>, Vector2<Real>);
+
+impl Linearisation<'_> {
+    /// Where to evaluate the Jacobians of landmark `id`: `None` at the estimate, else the true pose and landmark
+    /// (an error when the truth of that landmark was not supplied).
+    fn truth(&self, id: u64, step: u64) -> Result<Option<TruePair>, FilterError> {
+        match *self {
+            Self::Estimate => Ok(None),
+            Self::Truth { pose, landmark } => {
+                let m = landmark(id).ok_or(FilterError::MissingTruth { step, landmark: id })?;
+                Ok(Some((pose, m)))
+            }
+        }
+    }
+}
+
 /// An observation that takes part in this update.
 #[derive(Clone, Copy, Debug)]
 struct Used {
@@ -487,18 +504,9 @@ impl CorrectionContext<'_> {
         let pose = mean.fixed_rows::<3>(0).into_owned();
         let landmark = mean.fixed_rows::<2>(col).into_owned();
         let predicted = models::predict_measurement(z, &pose, &landmark);
-        let at = match self.lin {
-            Linearisation::Estimate => predicted,
-            Linearisation::Truth {
-                pose: true_pose,
-                landmark,
-            } => {
-                let truth = landmark(u.id).ok_or(FilterError::MissingTruth {
-                    step: self.step,
-                    landmark: u.id,
-                })?;
-                models::predict_measurement(z, &true_pose, &truth)
-            }
+        let at = match self.lin.truth(u.id, self.step)? {
+            None => predicted,
+            Some((true_pose, truth)) => models::predict_measurement(z, &true_pose, &truth),
         };
         let innovation = if u.is_new {
             Vector2::zeros()
@@ -660,16 +668,9 @@ impl CorrectionContext<'_> {
         for u in new {
             let z = &self.obs[u.index].z;
             let placed = models::landmark_from_measurement(z, &pose);
-            let at = match self.lin {
-                Linearisation::Estimate => placed,
-                Linearisation::Truth {
-                    pose: true_pose,
-                    landmark,
-                } => {
-                    let truth = landmark(u.id).ok_or(FilterError::MissingTruth {
-                        step: self.step,
-                        landmark: u.id,
-                    })?;
+            let at = match self.lin.truth(u.id, self.step)? {
+                None => placed,
+                Some((true_pose, truth)) => {
                     let true_z =
                         z.with_vector(&models::predict_measurement(z, &true_pose, &truth).z);
                     models::landmark_from_measurement(&true_z, &true_pose)

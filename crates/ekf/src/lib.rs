@@ -40,6 +40,10 @@ pub use nalgebra::{DMatrix, DVector, Matrix2, Matrix2x3, Matrix3, Vector2, Vecto
 /// Wraps an angle to `(-pi, pi]`. Non-finite input stays non-finite.
 pub fn wrap_angle(a: Real) -> Real {
     use std::f64::consts::{PI, TAU};
+    // Already in range: unchanged (rem_euclid would cost a small negative angle up to an ulp of 2π).
+    if a > -PI && a <= PI {
+        return a;
+    }
     let r = a.rem_euclid(TAU);
     if r > PI { r - TAU } else { r }
 }

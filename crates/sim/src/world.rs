@@ -212,13 +212,25 @@ impl World {
 
     /// Sweeps the robot disc along the arc from `start` (the positions `path(s)` for s in [0, 1], with
     /// `path(1)` the arc's end) and returns where it stops: the end of the arc, or just short of the first
-    /// contact. The arc is cast as chords, each turning at most `MAX_CHORD_TURN`.
+    /// contact. The arc is cast as chords, each turning at most `MAX_CHORD_TURN` and no longer than the robot's
+    /// radius.
     ///
     /// Each chord is a rapier shape cast; the robot backs off `CONTACT_SKIN` along the chord from the contact.
     /// As a safety net against a missed contact, a chord end that would leave the disc overlapping anything by
     /// more than `PENETRATION_TOLERANCE` is refused and the robot stays at the chord's start.
     pub fn sweep(&self, start: Pose2, turn: Real, path: impl Fn(Real) -> [Real; 2]) -> Sweep {
-        let chords = ((turn.abs() / MAX_CHORD_TURN).ceil() as usize).clamp(1, 64);
+        // No chord longer than the robot's radius: a disc clear at both ends of such a chord cannot have passed
+        // through anything, so the end-of-chord check below also guards against a contact the cast missed.
+        let by_turn = (turn.abs() / MAX_CHORD_TURN).ceil().clamp(1.0, 64.0) as usize;
+        let mut length = 0.0;
+        let mut previous = [start.x, start.y];
+        for i in 1..=by_turn {
+            let p = path(i as Real / by_turn as Real);
+            length += (p[0] - previous[0]).hypot(p[1] - previous[1]);
+            previous = p;
+        }
+        let by_length = (length / self.robot_shape.radius).ceil();
+        let chords = (by_turn as Real).max(by_length).min(4096.0) as usize;
         let query = self.query();
         let options = ShapeCastOptions {
             max_time_of_impact: 1.0,

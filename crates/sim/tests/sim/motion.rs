@@ -235,3 +235,67 @@ fn a_long_random_drive_never_leaves_the_arena_nor_enters_an_obstacle() {
         );
     }
 }
+
+/// The true pose follows the *perturbed* control: the arc of (v̂, ω̂), then the final rotation γ̂·dt.
+#[test]
+fn the_truth_moves_by_the_noisy_control_and_the_final_rotation() {
+    let mut config = base_config();
+    config.world.arena_min = [-1000.0, -1000.0];
+    config.world.arena_max = [1000.0, 1000.0];
+    config.robot.alphas = [0.05, 0.02, 0.05, 0.1, 0.05, 0.05];
+    let mut s = sim(config, 17);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    for _ in 0..500 {
+        let before = s.pose();
+        let u = Control::new(rng.random_range(-1.0..1.0), rng.random_range(-2.0..2.0));
+        let r = s.step(u);
+        assert!(!r.bumped);
+        assert!(r.gamma != 0.0, "the final rotation is drawn");
+        let arc = ekfslam_sim::arc_motion(before, r.applied.v, r.applied.omega, 0.1);
+        let theta = wrap_angle(before.theta + (r.applied.omega + r.gamma) * 0.1);
+        assert!(
+            close(r.pose.x, arc.x, 1e-12) && close(r.pose.y, arc.y, 1e-12),
+            "{:?} vs {arc:?}",
+            r.pose
+        );
+        assert!(
+            wrap_angle(r.pose.theta - theta).abs() < 1e-12,
+            "{} vs {theta}",
+            r.pose.theta
+        );
+    }
+}
+
+/// Long steps (dt = 1 s, 3 m per step) at a thin wall never carry the robot through it.
+#[test]
+fn long_steps_do_not_tunnel_through_a_thin_obstacle() {
+    let mut config = noise_free(base_config());
+    config.dt = 1.0;
+    config.world.arena_min = [-20.0, -20.0];
+    config.world.arena_max = [20.0, 20.0];
+    let wall = Obstacle::Box {
+        center: [5.0, 0.0],
+        half_extents: [0.005, 10.0],
+        angle: 0.3,
+    };
+    config.world.obstacles = vec![wall.clone()];
+    for start_y in [-3.0, -1.0, 0.0, 2.0, 4.0] {
+        let mut c = config.clone();
+        c.robot.initial_pose = Pose2::new(0.0, start_y, 0.0);
+        let mut s = sim(c, 1);
+        let mut bumped = false;
+        for _ in 0..10 {
+            bumped |= s.step(Control::new(3.0, 0.0)).bumped;
+            let p = s.pose();
+            assert!(
+                signed_distance(&wall, [p.x, p.y]) >= 0.2 - 1e-6,
+                "through the wall at {p:?}"
+            );
+        }
+        assert!(bumped, "the wall stops the robot");
+        // The start's side of the wall's centre line (normal (cos 0.3, sin 0.3) through (5, 0)).
+        let p = s.pose();
+        let side = 0.3f64.cos() * (p.x - 5.0) + 0.3f64.sin() * p.y;
+        assert!(side < 0.0, "stays on its side: {p:?}");
+    }
+}

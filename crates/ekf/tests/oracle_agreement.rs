@@ -71,6 +71,19 @@ fn agree(config: FilterConfig, run: &mut RandomRun, ideal: bool) {
             scale,
             &format!("{what}: covariance"),
         );
+        // Entry by entry too, each against √(Σii Σjj), so small variances (the heading's) are held to the same
+        // relative standard as large ones; a floor of 1e-12·‖Σ‖ absorbs the rounding of the large terms.
+        let n = oracle.cov.nrows();
+        for i in 0..n {
+            for j in 0..n {
+                let own = (oracle.cov[(i, i)] * oracle.cov[(j, j)]).abs().sqrt();
+                let err = (filter.cov()[(i, j)] - oracle.cov[(i, j)]).abs();
+                assert!(
+                    err <= 1e-8 * own + 1e-12 * scale,
+                    "{what}: covariance ({i}, {j}) differs by {err:e} (own scale {own:e})"
+                );
+            }
+        }
         let mut dmean = filter.mean() - &oracle.mean;
         dmean[2] = wrap_angle(dmean[2]);
         let mean_scale = oracle.mean.amax().max(1.0);

@@ -25,8 +25,8 @@ pub fn rng(seed: u64) -> ChaCha8Rng {
 ///
 /// The step is `h = 1e-5 * scale`, `scale` being the characteristic length of the inputs at `x` (1 for ordinary
 /// points, the range for a landmark very close to the robot), so the truncation error is ~1e-10 relative. The
-/// tolerance is relative to the magnitude compared plus the rounding error the step amplifies:
-/// `1e-6 * max|J| + 100 eps max|f| / h`. Output components listed in `angles` are differenced wrapped.
+/// tolerance, per column, is relative to the magnitude compared plus the rounding error the step amplifies:
+/// `1e-6 * max|J_col| + 100 eps max|f| / h`. Output components listed in `angles` are differenced wrapped.
 pub fn check_jacobian<const M: usize, const N: usize>(
     f: impl Fn(&SVector<Real, N>) -> SVector<Real, M>,
     x: &SVector<Real, N>,
@@ -47,16 +47,19 @@ pub fn check_jacobian<const M: usize, const N: usize>(
         }
         numeric.set_column(i, &(diff / (2.0 * h)));
     }
-    let magnitude = analytic.amax().max(numeric.amax());
-    let tol = 1e-6 * magnitude + 100.0 * Real::EPSILON * fx.amax().max(1.0) / h;
-    let err = (analytic - numeric).amax();
-    if err <= tol && err.is_finite() {
-        Ok(())
-    } else {
-        Err(format!(
-            "Jacobian mismatch {err:e} > tol {tol:e} at x = {x:?}\nanalytic {analytic}numeric {numeric}"
-        ))
+    // Per column (one input), so that a small derivative beside a large one is still checked.
+    let rounding = 100.0 * Real::EPSILON * fx.amax().max(1.0) / h;
+    for j in 0..N {
+        let (a, n) = (analytic.column(j), numeric.column(j));
+        let tol = 1e-6 * a.amax().max(n.amax()) + rounding;
+        let err = (a - n).amax();
+        if !(err <= tol && err.is_finite()) {
+            return Err(format!(
+                "Jacobian mismatch in column {j}: {err:e} > tol {tol:e} at x = {x:?}\nanalytic {analytic}numeric {numeric}"
+            ));
+        }
     }
+    Ok(())
 }
 
 pub fn random_pose(rng: &mut ChaCha8Rng) -> Vector3<Real> {

@@ -293,3 +293,38 @@ fn spawn_without_a_viewer_says_how_to_install_one() {
         stderr(&o)
     );
 }
+
+#[test]
+fn map_nees_is_computed_at_the_steps_asked_for() {
+    let dir = tmp();
+    let out = dir.path().join("out");
+    ok(&ekfslam(
+        dir.path(),
+        &[
+            "run",
+            "square",
+            "--steps",
+            "40",
+            "--set",
+            "output.map_nees_every=5",
+            "--no-record",
+            "--out",
+            out.to_str().unwrap(),
+        ],
+    ));
+    let mut r = csv::Reader::from_path(out.join("steps.csv")).unwrap();
+    let h = r.headers().unwrap().clone();
+    let (step, nees) = (
+        h.iter().position(|c| c == "step").unwrap(),
+        h.iter().position(|c| c == "map_nees").unwrap(),
+    );
+    let mut with_value = Vec::new();
+    for rec in r.records() {
+        let rec = rec.unwrap();
+        if !rec[nees].is_empty() {
+            with_value.push(rec[step].parse::<u64>().unwrap());
+        }
+    }
+    assert!(!with_value.is_empty(), "some map NEES values");
+    assert!(with_value.iter().all(|k| k % 5 == 0), "{with_value:?}");
+}

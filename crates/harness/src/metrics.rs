@@ -100,12 +100,15 @@ pub struct Metrics {
     nis_sum: f64,
     nis_count: usize,
     totals: Option<Totals>,
+    /// Compute the joint map NEES at steps that are multiples of this (0: never).
+    map_nees_every: u64,
 }
 
 impl Metrics {
-    pub fn new(truth: BTreeMap<u64, [f64; 2]>) -> Self {
+    pub fn new(truth: BTreeMap<u64, [f64; 2]>, map_nees_every: u64) -> Self {
         Self {
             truth,
+            map_nees_every,
             rows: Vec::new(),
             nis_sum: 0.0,
             nis_count: 0,
@@ -137,7 +140,12 @@ impl Metrics {
             let cov_xy: Matrix2<f64> = cov.fixed_view::<2, 2>(0, 0).into();
             position_nees = ekf::nees::position_nees(&est.xy(), &cov_xy, &tv.xy()).ok();
         }
-        let (map_nees, map_dof) = self.map_nees(filter);
+        let due = self.map_nees_every > 0 && k % self.map_nees_every == 0;
+        let (map_nees, map_dof) = if due {
+            self.map_nees(filter)
+        } else {
+            (None, 0)
+        };
         let (mut nis, mut nis_dof, mut updated, mut initialised, mut rejected) = (None, 0, 0, 0, 0);
         if let Some(r) = report {
             nis = r.stacked_nis;

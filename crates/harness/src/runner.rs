@@ -143,7 +143,10 @@ pub fn run(
 ) -> Result<RunResult, RunError> {
     let noise = AssumedSensorNoise::from_scenario(scenario);
     let mut filter = build_filter(scenario, source.initial_pose())?;
-    let mut metrics = Metrics::new(source.true_landmarks().clone());
+    let mut metrics = Metrics::new(
+        source.true_landmarks().clone(),
+        scenario.output.map_nees_every,
+    );
     let mut timing = Timing::default();
     let mut recorder = options.recorder;
     let mut events = EventLog::new(scenario.output.loop_closure_gap);

@@ -326,6 +326,9 @@ pub struct Output {
     pub correlation_every: u64,
     /// A landmark re-observed after this many steps unseen counts as a loop closure in the event log.
     pub loop_closure_gap: u64,
+    /// Compute the joint map NEES every this many steps (0: never). It costs O(L³) for L landmarks: raise it for
+    /// maps of hundreds of landmarks.
+    pub map_nees_every: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -432,6 +435,7 @@ impl Default for Output {
         Self {
             correlation_every: 10,
             loop_closure_gap: 200,
+            map_nees_every: 1,
         }
     }
 }

@@ -116,7 +116,10 @@ impl UtiasSource {
             .as_deref()
             .ok_or_else(|| SourceError::Invalid("dataset.dir is missing".into()))?;
         let log = utias::read(dir, d.robot)?;
-        Self::from_log(log, d.initial_pose_from_groundtruth)
+        let start_from_truth = d
+            .initial_pose_from_groundtruth
+            .unwrap_or(log.groundtruth.is_some());
+        Self::from_log(log, start_from_truth)
     }
 
     /// A source over an already-read log (also used by the export round-trip tests).
@@ -170,7 +173,8 @@ impl Source for UtiasSource {
         &self.truth
     }
     fn next_step(&mut self, _estimate: [f64; 3]) -> Option<StepInput> {
-        let step = self.steps.next()?;
+        // The schedule opens with a zero-length step at the first stamp; without sightings it changes nothing.
+        let step = self.steps.find(|s| s.dt > 0.0 || !s.sightings.is_empty())?;
         Some(StepInput {
             time: step.time - self.t0,
             control: ekf::Control::Velocity {

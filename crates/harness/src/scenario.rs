@@ -355,9 +355,10 @@ pub struct Dataset {
     /// UTIAS: which robot (1–5).
     #[serde(default = "defaults::robot")]
     pub robot: u32,
-    /// UTIAS: start from the first ground-truth pose instead of `robot.initial_pose`.
-    #[serde(default)]
-    pub initial_pose_from_groundtruth: bool,
+    /// UTIAS: start the filter at the first ground-truth pose (so that its map lives in the truth's frame) instead
+    /// of `robot.initial_pose`. Default: when the log has ground truth.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub initial_pose_from_groundtruth: Option<bool>,
 }
 
 mod defaults {

@@ -328,3 +328,29 @@ fn map_nees_is_computed_at_the_steps_asked_for() {
     assert!(!with_value.is_empty(), "some map NEES values");
     assert!(with_value.iter().all(|k| k % 5 == 0), "{with_value:?}");
 }
+
+#[test]
+fn an_unreachable_waypoint_is_given_up_reported_and_the_run_ends() {
+    let dir = tmp();
+    let base = std::fs::read_to_string(scenario("square")).expect("square.toml");
+    let plan_start = base.find("[plan]").unwrap();
+    let plan_end = base.find("[controller]").unwrap();
+    let text = format!(
+        "{}[plan]\nkind = \"waypoints\"\npoints = [[0.5, 0.0], [0.5, 0.5]]\n\n{}",
+        &base[..plan_start],
+        &base[plan_end..]
+    )
+    .replace(
+        "obstacles = []",
+        "obstacles = [{ kind = \"circle\", center = [0.5, 0.0], radius = 0.1 }]",
+    )
+    .replace("follow = \"estimate\"", "follow = \"truth\"");
+    let file = write(dir.path(), "blocked.toml", &text);
+    let s = run_to(dir.path(), &file, &dir.path().join("out"));
+    assert_eq!(s["waypoints_given_up"], 1, "{s}");
+    assert!(s["bumps"].as_u64().unwrap() > 0);
+    assert!(
+        s["steps"].as_u64().unwrap() < 1000,
+        "the run ended with its plan: {s}"
+    );
+}

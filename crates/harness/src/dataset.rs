@@ -85,6 +85,7 @@ impl Source for FreiburgSource {
                 .collect(),
             true_pose: None,
             bumped: false,
+            gave_up: false,
         })
     }
     fn world_view(&self) -> ekfslam_recorder::WorldView {
@@ -196,6 +197,7 @@ impl Source for UtiasSource {
                 .collect(),
             true_pose: interpolate(&self.groundtruth, step.time),
             bumped: false,
+            gave_up: false,
         })
     }
     fn world_view(&self) -> ekfslam_recorder::WorldView {

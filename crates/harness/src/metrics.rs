@@ -59,6 +59,15 @@ pub struct StepRow {
     pub initialised: usize,
     pub rejected: usize,
     pub bumped: bool,
+    /// The controller gave up an unreachable waypoint in this step.
+    pub gave_up: bool,
+}
+
+/// What happened to the robot in a step, besides its motion.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Flags {
+    pub bumped: bool,
+    pub gave_up: bool,
 }
 
 /// Final numbers of a run (`summary.json`, without the identification fields the caller adds).
@@ -81,6 +90,8 @@ pub struct Totals {
     pub landmarks_initialised: usize,
     pub observations_rejected: usize,
     pub bumps: usize,
+    /// Waypoints the controller gave up because the robot could not reach them in time.
+    pub waypoints_given_up: usize,
     /// Final estimate of every mapped landmark: id, x, y, and its error when the truth is known.
     pub landmarks: Vec<LandmarkResult>,
 }
@@ -124,7 +135,7 @@ impl Metrics {
         filter: &dyn ekf::SlamFilter,
         true_pose: Option<[f64; 3]>,
         report: Option<&ekf::UpdateReport>,
-        bumped: bool,
+        flags: &Flags,
     ) -> Result<StepRow, ekf::FilterError> {
         let est = filter.pose();
         let cov = filter.pose_cov();
@@ -140,7 +151,7 @@ impl Metrics {
             let cov_xy: Matrix2<f64> = cov.fixed_view::<2, 2>(0, 0).into();
             position_nees = ekf::nees::position_nees(&est.xy(), &cov_xy, &tv.xy()).ok();
         }
-        let due = self.map_nees_every > 0 && k % self.map_nees_every == 0;
+        let due = self.map_nees_every > 0 && k.is_multiple_of(self.map_nees_every);
         let (map_nees, map_dof) = if due {
             self.map_nees(filter)
         } else {
@@ -188,7 +199,8 @@ impl Metrics {
             updated,
             initialised,
             rejected,
-            bumped,
+            bumped: flags.bumped,
+            gave_up: flags.gave_up,
         };
         self.rows.push(row.clone());
         Ok(row)
@@ -251,6 +263,7 @@ impl Metrics {
             landmarks_initialised: rows.iter().map(|r| r.initialised).sum(),
             observations_rejected: rows.iter().map(|r| r.rejected).sum(),
             bumps: rows.iter().filter(|r| r.bumped).count(),
+            waypoints_given_up: rows.iter().filter(|r| r.gave_up).count(),
             landmarks,
         });
     }

@@ -8,7 +8,7 @@ use ekfslam_ekf as ekf;
 use ekfslam_recorder as rec;
 use nalgebra::{Matrix2, Matrix3, Vector3};
 
-use crate::metrics::{Metrics, StepRow};
+use crate::metrics::{Flags, Metrics, StepRow};
 use crate::scenario::{self, Scenario};
 use crate::source::{Sighting, Source, StepInput, diag_cov, pose_rad};
 
@@ -152,7 +152,14 @@ pub fn run(
     let mut events = EventLog::new(scenario.output.loop_closure_gap);
     let corr_every = scenario.output.correlation_every;
 
-    let initial = metrics.record(0, 0.0, &*filter, source.initial_truth(), None, false)?;
+    let initial = metrics.record(
+        0,
+        0.0,
+        &*filter,
+        source.initial_truth(),
+        None,
+        &Flags::default(),
+    )?;
     if let Some(r) = recorder.as_deref_mut() {
         let t = Instant::now();
         r.log_world(&source.world_view())?;
@@ -179,7 +186,10 @@ pub fn run(
             &*filter,
             input.true_pose,
             Some(&report),
-            input.bumped,
+            &Flags {
+                bumped: input.bumped,
+                gave_up: input.gave_up,
+            },
         )?;
         timing.compute += t.elapsed();
         timing.steps = k;

@@ -30,6 +30,8 @@ pub struct StepInput {
     pub true_pose: Option<[f64; 3]>,
     /// The robot hit a wall or an obstacle in this step: the motion model did not hold.
     pub bumped: bool,
+    /// The controller gave up a waypoint it could not reach in its time budget, in this step.
+    pub gave_up: bool,
 }
 
 /// A source of steps.
@@ -118,6 +120,7 @@ impl Source for SimSource {
             scenario::Follow::Estimate => to_sim_pose(estimate),
             scenario::Follow::Truth => self.sim.pose(),
         };
+        let abandoned = self.controller.abandoned_legs();
         let u = self.controller.control(steer_by, self.dt)?;
         let step = self.sim.step(u);
         let sightings = self
@@ -145,6 +148,7 @@ impl Source for SimSource {
             sightings,
             true_pose: Some(from_sim_pose(step.pose)),
             bumped: step.bumped,
+            gave_up: self.controller.abandoned_legs() > abandoned,
         })
     }
 

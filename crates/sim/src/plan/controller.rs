@@ -8,14 +8,22 @@ use crate::{Control, Pose2, Real, wrap_angle};
 const HEADING_GAIN: Real = 2.0;
 /// Speed per metre of remaining distance when slowing down to a stop, 1/s.
 const APPROACH_GAIN: Real = 1.0;
+/// A go-to leg gets this many times the time its distance needs at `v_max` (plus a turn and the slow-down) before
+/// it is given up: a goal the robot cannot reach (inside an obstacle, behind a wall it is pushed against) must not
+/// hold the run forever.
+const TIME_BUDGET_FACTOR: Real = 4.0;
 
 /// Follows a [`Plan`] from the poses it is given, one `dt` at a time.
 #[derive(Clone, Debug)]
 pub struct Controller {
     legs: Vec<Leg>,
     current: usize,
-    /// Time already spent on the current `Drive` leg.
+    /// Time already spent on the current leg.
     elapsed: Real,
+    /// Time allowed for the current `GoTo` leg, set when it starts.
+    budget: Option<Real>,
+    /// `GoTo` legs given up because their time budget ran out.
+    abandoned: usize,
     limits: Limits,
 }
 
@@ -26,6 +34,8 @@ impl Controller {
             legs: compile(plan, start, &limits)?,
             current: 0,
             elapsed: 0.0,
+            budget: None,
+            abandoned: 0,
             limits,
         })
     }
@@ -47,8 +57,16 @@ impl Controller {
                 Leg::GoTo { goal, stop } => {
                     let (dx, dy) = (goal[0] - pose.x, goal[1] - pose.y);
                     let distance = dx.hypot(dy);
-                    if distance > self.limits.goal_tolerance {
+                    let budget = match self.budget {
+                        Some(b) => b,
+                        None => *self.budget.insert(self.time_budget(distance, dt)),
+                    };
+                    if distance > self.limits.goal_tolerance && self.elapsed < budget {
+                        self.elapsed += dt;
                         return Some(self.go_to(pose, dy.atan2(dx), distance, stop, dt));
+                    }
+                    if distance > self.limits.goal_tolerance {
+                        self.abandoned += 1;
                     }
                 }
                 Leg::Drive { v, omega, duration } => {
@@ -63,8 +81,22 @@ impl Controller {
             }
             self.current += 1;
             self.elapsed = 0.0;
+            self.budget = None;
         }
         None
+    }
+
+    /// Go-to legs given up so far because the robot did not reach their goal in the time allowed.
+    pub fn abandoned_legs(&self) -> usize {
+        self.abandoned
+    }
+
+    /// Time allowed for a go-to leg starting `distance` from its goal.
+    fn time_budget(&self, distance: Real, dt: Real) -> Real {
+        let l = &self.limits;
+        let slow_down = (distance / l.goal_tolerance).max(1.0).ln() / APPROACH_GAIN;
+        TIME_BUDGET_FACTOR * (distance / l.v_max + std::f64::consts::PI / l.omega_max + slow_down)
+            + 10.0 * dt
     }
 
     /// Whether every leg is done.

@@ -312,3 +312,34 @@ fn invalid_plans_are_refused() {
         "limits.goal_tolerance"
     );
 }
+
+/// A waypoint the robot cannot reach (inside an obstacle) is given up after its time budget, and the plan goes on
+/// to the next one instead of pushing against the obstacle until the run's end.
+#[test]
+fn an_unreachable_waypoint_is_given_up_and_the_plan_goes_on() {
+    let mut config = noise_free(base_config());
+    config.world.obstacles = vec![ekfslam_sim::Obstacle::Circle {
+        center: [2.0, 0.0],
+        radius: 0.5,
+    }];
+    let plan = Plan::Waypoints {
+        points: vec![[2.0, 0.0], [0.0, 2.0]],
+        laps: 1,
+    };
+    let mut s = sim(config, 5);
+    let mut controller = Controller::new(&plan, s.pose(), LIMITS).expect("valid plan");
+    let mut bumps = 0;
+    let mut steps = 0;
+    while let Some(u) = controller.control(s.pose(), 0.1) {
+        bumps += usize::from(s.step(u).bumped);
+        steps += 1;
+        assert!(steps < 2000, "the plan never finished");
+    }
+    assert_eq!(controller.abandoned_legs(), 1);
+    assert!(bumps > 0, "the obstacle was hit");
+    let p = s.pose();
+    assert!(
+        (p.x - 0.0).hypot(p.y - 2.0) <= LIMITS.goal_tolerance,
+        "reached the second waypoint: {p:?}"
+    );
+}

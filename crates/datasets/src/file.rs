@@ -52,9 +52,16 @@ pub(crate) fn write_whole(path: &Path, contents: &str) -> Result<(), DatasetErro
     })?;
     let mut temp_name = std::ffi::OsString::from(".");
     temp_name.push(file_name);
-    temp_name.push(format!(".{}.tmp", std::process::id()));
+    // Unique per process and call, so that two writers of one path never share a temporary file.
+    static COUNTER: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = COUNTER.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    temp_name.push(format!(".{}.{n}.tmp", std::process::id()));
     let temp = path.with_file_name(temp_name);
-    let written = fs::File::create(&temp).and_then(|mut file| {
+    let created = fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&temp);
+    let written = created.and_then(|mut file| {
         file.write_all(contents.as_bytes())?;
         file.sync_all()
     });

@@ -271,9 +271,10 @@ pub fn parse_barcodes(text: &str, file: &str) -> Result<Vec<BarcodeRow>, Dataset
 }
 
 /// Writes the log's files into `dir` under their usual names, at full precision, each file whole.
-/// `groundtruth: None` writes no groundtruth file (an existing one is left as it is). Refuses,
-/// before writing anything, what [`read`] would reject (non-finite values, time going backwards,
-/// negative standard deviations, repeated subjects or barcodes).
+/// `groundtruth: None` writes no groundtruth file and removes a stale one, so that [`read`] gives
+/// back what was written. Refuses, before writing anything, what [`read`] would reject or change
+/// (non-finite values, time going backwards, negative standard deviations, repeated subjects or
+/// barcodes, bearings outside (−π, π]). The files are written one by one, each whole.
 pub fn write(dir: &Path, log: &Log) -> Result<(), DatasetError> {
     type Check = fn(&str, &str) -> Result<(), DatasetError>;
     let robot = log.robot;
@@ -286,7 +287,21 @@ pub fn write(dir: &Path, log: &Log) -> Result<(), DatasetError> {
         (
             measurement_file(robot),
             measurement_text(&log.measurements),
-            |text, file| parse_measurements(text, file).map(drop),
+            |text, file| {
+                // The reader wraps a bearing outside (−π, π]: written, it would not read back as it was.
+                let (_, warnings) = parse_measurements(text, file)?;
+                match warnings
+                    .iter()
+                    .find(|w| w.kind == WarningKind::BearingWrapped)
+                {
+                    Some(w) => Err(DatasetError::new(
+                        file,
+                        w.line,
+                        "a bearing outside (-pi, pi] would be wrapped on reading",
+                    )),
+                    None => Ok(()),
+                }
+            },
         ),
         (
             LANDMARK_FILE.to_owned(),
@@ -311,6 +326,19 @@ pub fn write(dir: &Path, log: &Log) -> Result<(), DatasetError> {
     }
     for (name, text, _) in &files {
         write_whole(&dir.join(name), text)?;
+    }
+    if log.groundtruth.is_none() {
+        let stale = dir.join(groundtruth_file(robot));
+        match std::fs::remove_file(&stale) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => {
+                return Err(DatasetError::new(
+                    &display_name(&stale),
+                    0,
+                    format!("cannot remove the stale file: {e}"),
+                ));
+            }
+            _ => {}
+        }
     }
     Ok(())
 }
@@ -355,7 +383,8 @@ pub struct Replay {
 /// landmark sighting; measurements with equal stamps share one step, and a measurement at an
 /// odometry stamp shares that stamp's step. Each step predicts from the previous step's time with
 /// the row in force over that interval, so a measurement between two odometry stamps splits the
-/// row's interval into two steps whose `dt`s add up to it exactly.
+/// row's interval into two steps whose `dt`s add up to it (exactly when the stamps lie within a factor
+/// of two of each other, as epoch stamps do; to rounding otherwise).
 ///
 /// The first step sits at the first odometry stamp with `dt = 0` and zero velocities (nothing is
 /// known before it) and carries the sightings stamped exactly there. Measurements before the first

@@ -283,3 +283,30 @@ fn utias_fixture_round_trips_through_write() {
     assert_eq!(log_bits(&read), log_bits(&log));
     assert_eq!(utias::replay(&read).unwrap(), utias::replay(&log).unwrap());
 }
+
+#[test]
+fn utias_write_refuses_a_bearing_the_reader_would_wrap() {
+    let mut log = utias::read(&crate::util::utias_fixture_dir(), 1).unwrap();
+    log.measurements[0].bearing = PI + 0.1;
+    let dir = tempfile::tempdir().unwrap();
+    let err = utias::write(dir.path(), &log).unwrap_err();
+    assert!(err.message.contains("would be wrapped"), "{err}");
+    assert!(
+        std::fs::read_dir(dir.path()).unwrap().next().is_none(),
+        "nothing written"
+    );
+}
+
+#[test]
+fn utias_write_without_groundtruth_removes_a_stale_file() {
+    let log = utias::read(&crate::util::utias_fixture_dir(), 1).unwrap();
+    assert!(log.groundtruth.is_some());
+    let dir = tempfile::tempdir().unwrap();
+    utias::write(dir.path(), &log).unwrap();
+    let without = Log {
+        groundtruth: None,
+        ..log
+    };
+    utias::write(dir.path(), &without).unwrap();
+    assert_eq!(utias::read(dir.path(), 1).unwrap().groundtruth, None);
+}

@@ -55,6 +55,8 @@ pub struct Recorder {
     styled: HashSet<String>,
     world_logged: bool,
     mc_names: Vec<String>,
+    /// Whether the true robot is on screen (cleared when the truth stops).
+    true_robot_shown: bool,
 }
 
 impl Recorder {
@@ -116,8 +118,7 @@ impl Recorder {
         rec.set_log_tick_enabled(false);
         // The 2D view is y-down; flipping y on the parent of everything spatial makes +y point up. Labels are
         // drawn in screen space, so they stay readable.
-        rec.log_static(paths::WORLD, &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
-        Ok(Self {
+        let recorder = Self {
             rec,
             pending,
             robot_radius: DEFAULT_ROBOT_RADIUS,
@@ -127,7 +128,13 @@ impl Recorder {
             styled: HashSet::new(),
             world_logged: false,
             mc_names: Vec::new(),
-        })
+            true_robot_shown: false,
+        };
+        // Logged once the recorder exists, so that a failure here drops it and deletes its partial file.
+        recorder
+            .rec
+            .log_static(paths::WORLD, &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
+        Ok(recorder)
     }
 
     /// Logs the arena, obstacles and true landmarks as static data, and sends the single-run layout.
@@ -176,12 +183,19 @@ impl Recorder {
         }
         self.rec.set_time_sequence(paths::STEP, step);
         self.rec.set_duration_secs(paths::SIM_TIME, frame.time);
+        // Checked before anything of the step is logged, so that a bad matrix leaves no half-logged step.
+        let correlation = frame.covariance.map(style::correlation_image).transpose()?;
 
         if let Some(pose) = frame.true_pose {
             self.log_robot(paths::ROBOT_TRUE, pose, style::TRUTH)?;
             let (path, points) = self.true_trajectory.push([pose[0], pose[1]]);
             self.rec
                 .log(path, &trajectory_strip(points, style::TRUE_TRAJECTORY))?;
+            self.true_robot_shown = true;
+        } else if self.true_robot_shown {
+            // The truth ended (a log's ground truth is shorter than its odometry): no stale true robot.
+            self.rec.log(paths::ROBOT_TRUE, &rerun::Clear::flat())?;
+            self.true_robot_shown = false;
         }
         self.log_robot(paths::ROBOT_EST, frame.est_pose, style::ESTIMATE)?;
         let (path, points) = self
@@ -193,8 +207,7 @@ impl Recorder {
         self.log_landmarks(frame)?;
         self.log_rays(frame)?;
         self.log_plots(frame)?;
-        if let Some(cov) = frame.covariance {
-            let (rgb, size) = style::correlation_image(cov)?;
+        if let Some((rgb, size)) = correlation {
             if size[0] > 0 {
                 self.rec
                     .log(paths::CORRELATION, &Image::from_rgb24(rgb, size))?;
@@ -279,6 +292,23 @@ impl Recorder {
         };
         // Drops the file sink, which writes the footer and closes the file.
         self.rec.finalize_deferred_sinks();
+        // The sink reports a failed footer write only to its log: an empty file is refused, and the data is
+        // made durable before the rename publishes it.
+        let synced = std::fs::File::open(&file.partial).and_then(|f| {
+            f.sync_all()?;
+            match f.metadata()?.len() {
+                0 => Err(std::io::Error::other("the recording is empty")),
+                _ => Ok(()),
+            }
+        });
+        if let Err(source) = synced {
+            let _ = std::fs::remove_file(&file.partial);
+            return Err(RecorderError::Io {
+                action: "complete the recording",
+                path: file.partial,
+                source,
+            });
+        }
         if let Err(source) = std::fs::rename(&file.partial, &file.path) {
             // Best effort: the partial file is useless now; the rename error is what matters.
             let _ = std::fs::remove_file(&file.partial);

@@ -494,3 +494,32 @@ fn invalid_time_and_step_are_errors() {
         Err(RecorderError::NonSquareCovariance { .. })
     ));
 }
+
+/// The pose ellipse is the 95 % contour: every point d from the estimate has dᵀ Σ⁻¹ d = χ²₂(0.95) = 5.991
+/// (k ≈ 2.4477 standard deviations, not 1.96).
+#[test]
+fn the_pose_ellipse_is_the_95_percent_contour() {
+    let (mut recorder, storage) = Recorder::memory("ekfslam_test").expect("memory");
+    log_run(&mut recorder);
+    let chunks = memory_chunks(recorder, &storage);
+    let strips = rows::<rerun::components::LineStrip2D>(
+        &chunks,
+        paths::ROBOT_EST_COV,
+        rerun::LineStrips2D::descriptor_strips().component,
+    );
+    assert_eq!(strips.len(), STEPS as usize, "one ellipse per step");
+    let chi2 = -2.0 * (0.05f64).ln();
+    for (step, batch) in strips {
+        let [x, y, _] = est_pose(step as u64);
+        let points = &batch[0].0;
+        assert!(points.len() >= 16, "a smooth outline");
+        for p in points {
+            let (dx, dy) = (f64::from(p.x()) - x, f64::from(p.y()) - y);
+            let m = dx * dx / 0.01 + dy * dy / 0.02;
+            assert!(
+                (m - chi2).abs() <= 1e-4 * chi2,
+                "step {step}: dᵀΣ⁻¹d = {m}, not {chi2}"
+            );
+        }
+    }
+}

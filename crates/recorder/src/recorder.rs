@@ -207,11 +207,9 @@ impl Recorder {
         self.log_landmarks(frame)?;
         self.log_rays(frame)?;
         self.log_plots(frame)?;
-        if let Some((rgb, size)) = correlation {
-            if size[0] > 0 {
-                self.rec
-                    .log(paths::CORRELATION, &Image::from_rgb24(rgb, size))?;
-            }
+        if let Some((rgb, size)) = correlation.filter(|(_, size)| size[0] > 0) {
+            self.rec
+                .log(paths::CORRELATION, &Image::from_rgb24(rgb, size))?;
         }
         for event in frame.events {
             let level = match event.level {

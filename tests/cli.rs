@@ -119,6 +119,16 @@ fn bad_scenario_or_bad_set_exits_nonzero_and_writes_nothing() {
         "{}",
         stderr(&o)
     );
+    // Flags are named as flags.
+    let o = ekfslam(
+        dir.path(),
+        &["run", "square", "--steps", "0", "--no-record"],
+    );
+    assert!(
+        stderr(&o).contains("steps = 0 at --steps 0: must be >= 1"),
+        "{}",
+        stderr(&o)
+    );
     // An array element can be set, and is checked like the file.
     let o = ekfslam(
         dir.path(),

@@ -11,10 +11,7 @@ use nalgebra::{DMatrix, DVector};
 use crate::util::*;
 
 fn set(key: &str, value: &str) -> Override {
-    Override {
-        key: key.into(),
-        value: value.into(),
-    }
+    Override::set(key, value)
 }
 
 #[test]

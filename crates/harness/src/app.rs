@@ -70,16 +70,10 @@ pub fn load_scenario(
     let source = scenario_source(arg)?;
     let mut overrides = Vec::new();
     if let Some(s) = seed {
-        overrides.push(Override {
-            key: "seed".into(),
-            value: s.to_string(),
-        });
+        overrides.push(Override::flag("seed", &s.to_string()));
     }
     if let Some(n) = steps {
-        overrides.push(Override {
-            key: "steps".into(),
-            value: n.to_string(),
-        });
+        overrides.push(Override::flag("steps", &n.to_string()));
     }
     overrides.extend_from_slice(sets);
     scenario::load(&source, &overrides)

@@ -506,11 +506,13 @@ impl ScenarioError {
     }
 }
 
-/// A `--set key.path=value` override.
+/// A `--set key.path=value` override (or a command-line flag such as `--seed` that sets a top-level key).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Override {
     pub key: String,
     pub value: String,
+    /// Given as `--KEY VALUE` rather than `--set`: messages name it that way.
+    pub flag: bool,
 }
 
 impl std::str::FromStr for Override {
@@ -525,16 +527,34 @@ impl std::str::FromStr for Override {
                 "`{s}`: the key must be a dotted path such as sensor.fov_deg"
             ));
         }
-        Ok(Self {
-            key: key.to_string(),
-            value: value.trim().to_string(),
-        })
+        Ok(Self::set(key, value.trim()))
     }
 }
 
 impl Override {
+    /// `--set key=value`.
+    pub fn set(key: &str, value: &str) -> Self {
+        Self {
+            key: key.to_string(),
+            value: value.to_string(),
+            flag: false,
+        }
+    }
+
+    /// `--key value`, for the flags that set a top-level key (`--seed`, `--steps`).
+    pub fn flag(key: &str, value: &str) -> Self {
+        Self {
+            flag: true,
+            ..Self::set(key, value)
+        }
+    }
+
     fn label(&self) -> String {
-        format!("--set {}={}", self.key, self.value)
+        if self.flag {
+            format!("--{} {}", self.key, self.value)
+        } else {
+            format!("--set {}={}", self.key, self.value)
+        }
     }
 }
 

@@ -13,7 +13,7 @@ use ekfslam_ekf::{
 };
 
 const SIZES: [usize; 5] = [10, 100, 500, 1000, 2000];
-const ORACLE_SIZES: [usize; 3] = [10, 50, 100];
+const ORACLE_SIZES: [usize; 4] = [10, 50, 100, 500];
 
 fn config(covariance_update: CovarianceUpdate) -> FilterConfig {
     let alpha = [0.01, 0.002, 0.002, 0.01, 0.001, 0.001];

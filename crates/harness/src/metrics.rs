@@ -29,10 +29,6 @@ pub fn mean(values: impl IntoIterator<Item = f64>) -> Option<f64> {
 pub struct StepRow {
     pub step: u64,
     pub time: f64,
-    #[serde(skip)]
-    pub true_pose: Option<[f64; 3]>,
-    #[serde(skip)]
-    pub est_pose: [f64; 3],
     pub true_x: Option<f64>,
     pub true_y: Option<f64>,
     pub true_theta: Option<f64>,
@@ -61,6 +57,18 @@ pub struct StepRow {
     pub bumped: bool,
     /// The controller gave up an unreachable waypoint in this step.
     pub gave_up: bool,
+}
+
+impl StepRow {
+    /// The true pose `[x, y, θ]`, when known.
+    pub fn true_pose(&self) -> Option<[f64; 3]> {
+        Some([self.true_x?, self.true_y?, self.true_theta?])
+    }
+
+    /// The estimated pose `[x, y, θ]`.
+    pub fn est_pose(&self) -> [f64; 3] {
+        [self.est_x, self.est_y, self.est_theta]
+    }
 }
 
 /// What happened to the robot in a step, besides its motion.
@@ -176,8 +184,6 @@ impl Metrics {
         let row = StepRow {
             step: k,
             time,
-            true_pose,
-            est_pose: [est[0], est[1], est[2]],
             true_x: true_pose.map(|t| t[0]),
             true_y: true_pose.map(|t| t[1]),
             true_theta: true_pose.map(|t| t[2]),

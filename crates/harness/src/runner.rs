@@ -244,8 +244,8 @@ fn log_frame(
     let frame = rec::StepFrame {
         step: row.step,
         time: row.time,
-        true_pose: row.true_pose,
-        est_pose: row.est_pose,
+        true_pose: row.true_pose(),
+        est_pose: row.est_pose(),
         est_pose_cov: [
             [pc[(0, 0)], pc[(0, 1)], pc[(0, 2)]],
             [pc[(1, 0)], pc[(1, 1)], pc[(1, 2)]],
@@ -275,7 +275,7 @@ fn log_frame(
 
 /// This step's sensor rays, from the estimated pose to where each measurement puts its landmark.
 fn rays(input: &StepInput, report: &ekf::UpdateReport, row: &StepRow) -> Vec<rec::Ray> {
-    let [x, y, th] = row.est_pose;
+    let [x, y, th] = row.est_pose();
     input
         .sightings
         .iter()

@@ -6,7 +6,13 @@
 //! offset, α1…α6 of the velocity model (per step for exact truth, over windows with the truth's jitter fitted
 //! beside them for motion capture), an additive R, the sensor's σ_r0, k_r, σ_b (robust), the sensor floor and
 //! dead reckoning. The commands given to the filter are the source's raw ones: a scenario's own
-//! `dataset.odometry_scale` is ignored here, so that the scale fitted is the one to write there.
+//! `dataset.odometry_scale` and `dataset.odometry_delay_steps` are ignored here, so that the values fitted are the
+//! ones to write there. When the time offset fit finds the truth lagging the commands, the log is gathered again
+//! with that lag applied, and the scale and noise are fitted to the odometry as the filter will then get it.
+//!
+//! Motion capture drops out now and then: a Vicon heading that jumps by radians for one sample and back (robot 1 of
+//! MRCLAM Dataset 2 has 47 such samples). A step whose true heading change differs from the commanded one by far
+//! more than any real turn ([`truth_glitches`]) is left out of the motion fits, and counted.
 
 use std::collections::BTreeMap;
 
@@ -66,9 +72,18 @@ pub struct CalibrationData {
 
 /// Replays the source of `cfg` (raw odometry, truth-following controller) and gathers [`CalibrationData`].
 pub fn gather(cfg: &RunConfig) -> Result<CalibrationData, CalibrateError> {
+    gather_delayed(cfg, 0)
+}
+
+/// [`gather`] with the odometry lagging the truth by `delay` rows (UTIAS only; ignored for the simulator, whose
+/// commands and truth share one clock).
+fn gather_delayed(cfg: &RunConfig, delay: i64) -> Result<CalibrationData, CalibrateError> {
     let mut cfg = cfg.clone();
     match &mut cfg.source {
-        SourceConfig::Utias(u) => u.odometry_scale = [1.0, 1.0],
+        SourceConfig::Utias(u) => {
+            u.odometry_scale = [1.0, 1.0];
+            u.odometry_delay_steps = delay;
+        }
         SourceConfig::Freiburg(_) => return Err(CalibrateError::NoTruth("freiburg")),
         SourceConfig::Sim(_) => {}
     }
@@ -199,6 +214,8 @@ pub struct Calibration {
     pub source: String,
     pub motion_steps: usize,
     pub steps_left_out: usize,
+    /// Motion steps left out of the motion fits as motion-capture dropouts ([`truth_glitches`]).
+    pub truth_glitches: usize,
     pub odometry: OdometryReport,
     pub alphas: AlphaReport,
     /// The additive alternative: R = diag(x, y, θ) per step (m², m², rad²), and the residuals' mean.
@@ -218,9 +235,11 @@ pub struct OdometryReport {
     pub rms_v: [f64; 2],
     pub rms_omega: [f64; 2],
     /// The time offset (whole steps; > 0: the truth lags the commands) that leaves the least unexplained, and
-    /// the score at 0 and at that shift. It is reported, not applied: no scenario key shifts the odometry.
+    /// the score at 0 and at that shift, fitted on the raw log.
     pub time_offset_steps: i64,
     pub time_offset_score: [f64; 2],
+    /// Whether the scale and noise above were fitted with that offset applied (`dataset.odometry_delay_steps`).
+    pub delay_applied: bool,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -268,15 +287,29 @@ pub fn calibrate(
     scenario: &str,
     source: &str,
 ) -> Result<Calibration, CalibrateError> {
+    let glitches = if exact_truth {
+        Vec::new()
+    } else {
+        truth_glitches(&data.motion)
+    };
+    // Left out, a glitch breaks the chain of steps, so no block or window spans it.
+    let clean: Vec<motion::MotionStep> = data
+        .motion
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| glitches.binary_search(i).is_err())
+        .map(|(_, s)| *s)
+        .collect();
+    let motion_steps = &clean;
     // Motion-capture truth jitters by more than a 0.02 s step turns: the scale is fitted over blocks of steps, whose
     // true increments stand well above the jitter.
     let scale_steps = if exact_truth {
-        data.motion.clone()
+        motion_steps.clone()
     } else {
-        blocks(&data.motion, SCALE_BLOCK)
+        blocks(motion_steps, SCALE_BLOCK)
     };
     let scale = motion::fit_odometry_scale(&scale_steps).map_err(eval("odometry scale"))?;
-    let offset = motion::fit_time_offset(&data.motion, MAX_SHIFT).map_err(eval("time offset"))?;
+    let offset = motion::fit_time_offset(motion_steps, MAX_SHIFT).map_err(eval("time offset"))?;
     let score_at = |k: i64| {
         offset
             .scores
@@ -285,7 +318,7 @@ pub fn calibrate(
             .map_or(f64::NAN, |s| s.1)
     };
     let alphas = if exact_truth {
-        let fit = motion::fit_velocity_alphas(&data.motion, &scale).map_err(eval("α fit"))?;
+        let fit = motion::fit_velocity_alphas(motion_steps, &scale).map_err(eval("α fit"))?;
         AlphaReport {
             method: "per_step",
             steps_per_window: 1,
@@ -298,7 +331,7 @@ pub fn calibrate(
         }
     } else {
         let fit = window::fit_velocity_alphas_windowed(
-            &data.motion,
+            motion_steps,
             &scale,
             window::WindowConfig {
                 steps_per_window: STEPS_PER_WINDOW,
@@ -317,7 +350,7 @@ pub fn calibrate(
             share_beyond_chi2_99: Some(fit.share_beyond_chi2_99),
         }
     };
-    let additive = motion::fit_additive_noise(&data.motion, &scale).map_err(eval("additive R"))?;
+    let additive = motion::fit_additive_noise(motion_steps, &scale).map_err(eval("additive R"))?;
     let noise = sensor::fit_sensor_noise(&data.residuals, sensor::SensorNoiseConfig::default())
         .map_err(eval("sensor noise"))?;
     let inputs: Vec<sensor::LandmarkProjections<'_>> = data
@@ -334,8 +367,9 @@ pub fn calibrate(
     Ok(Calibration {
         scenario: scenario.to_string(),
         source: source.to_string(),
-        motion_steps: data.motion.len(),
+        motion_steps: motion_steps.len(),
         steps_left_out: data.left_out,
+        truth_glitches: glitches.len(),
         odometry: OdometryReport {
             scale_v: scale.scale_v,
             scale_omega: scale.scale_omega,
@@ -343,6 +377,7 @@ pub fn calibrate(
             rms_omega: scale.rms_omega,
             time_offset_steps: offset.shift,
             time_offset_score: [score_at(0), score_at(offset.shift)],
+            delay_applied: false,
         },
         alphas,
         additive_r: additive.diagonal,
@@ -376,11 +411,42 @@ pub fn calibrate(
     })
 }
 
-/// Gathers and calibrates the scenario of `cfg`.
+/// Gathers and calibrates the scenario of `cfg`: once with the raw odometry; for a data set whose truth lags the
+/// commands, again with the fitted lag applied (the lag reported is the first pass's).
 pub fn calibrate_config(cfg: &RunConfig) -> Result<Calibration, CalibrateError> {
     let data = gather(cfg)?;
     let exact = matches!(cfg.source, SourceConfig::Sim(_));
-    calibrate(&data, exact, &cfg.name, cfg.source_name())
+    let first = calibrate(&data, exact, &cfg.name, cfg.source_name())?;
+    let lag = first.odometry.time_offset_steps;
+    if exact || lag == 0 {
+        return Ok(first);
+    }
+    let delayed = gather_delayed(cfg, lag)?;
+    let mut c = calibrate(&delayed, exact, &cfg.name, cfg.source_name())?;
+    c.odometry.time_offset_steps = lag;
+    c.odometry.time_offset_score = first.odometry.time_offset_score;
+    c.odometry.delay_applied = true;
+    // Dead reckoning is judged on the raw log as well: the unscaled, undelayed odometry is the reference.
+    c.dead_reckoning[0] = first.dead_reckoning[0];
+    Ok(c)
+}
+
+/// Largest heading change a step may show beyond its commanded one before the truth is taken to have dropped out
+/// (rad per second): 10 rad/s, several times what the robots of any supported data set can turn.
+const GLITCH_RATE: f64 = 10.0;
+
+/// Indices of motion steps whose true heading change departs from the commanded turn by more than
+/// [`GLITCH_RATE`]·dt: a motion-capture dropout, not odometry noise.
+pub fn truth_glitches(steps: &[motion::MotionStep]) -> Vec<usize> {
+    steps
+        .iter()
+        .enumerate()
+        .filter(|(_, s)| {
+            let miss = wrap_angle(s.end[2] - s.start[2] - s.omega * s.dt);
+            miss.abs() > GLITCH_RATE * s.dt
+        })
+        .map(|(i, _)| i)
+        .collect()
 }
 
 /// `ekfslam calibrate`: loads the scenario (validation and set-up first: nothing is written for a bad one),
@@ -412,9 +478,16 @@ pub fn scenario_sections(c: &Calibration) -> String {
     let mut s = String::new();
     if c.source == "utias" {
         s.push_str(&format!(
-            "[dataset]\nodometry_scale = [{:.4}, {:.4}]\n\n",
+            "[dataset]\nodometry_scale = [{:.4}, {:.4}]\n",
             c.odometry.scale_v, c.odometry.scale_omega
         ));
+        if c.odometry.delay_applied {
+            s.push_str(&format!(
+                "odometry_delay_steps = {}\n",
+                c.odometry.time_offset_steps
+            ));
+        }
+        s.push('\n');
     }
     s.push_str(&format!(
         "[filter]\nmotion_noise = \"alphas\"\nalphas = [{:.4e}, {:.4e}, {:.4e}, {:.4e}, {:.4e}, {:.4e}]\n\
@@ -449,10 +522,23 @@ pub fn format_report(c: &Calibration) -> String {
     line(
         "time offset",
         format!(
-            "{} steps (score {:.4} at 0, {:.4} there; not applied)",
-            o.time_offset_steps, o.time_offset_score[0], o.time_offset_score[1]
+            "{} steps (score {:.4} at 0, {:.4} there; {})",
+            o.time_offset_steps,
+            o.time_offset_score[0],
+            o.time_offset_score[1],
+            if o.delay_applied {
+                "applied to the fits below"
+            } else {
+                "not applied"
+            }
         ),
     );
+    if c.truth_glitches > 0 {
+        line(
+            "truth dropouts left out",
+            format!("{} steps (heading jumps beyond {GLITCH_RATE} rad/s)", c.truth_glitches),
+        );
+    }
     line(
         "α fit",
         format!(

@@ -136,7 +136,28 @@ impl UtiasSource {
             .unwrap_or(log.groundtruth.is_some());
         let mut source = Self::from_log(log, start_from_truth)?;
         source.odometry_scale = d.odometry_scale;
+        source.delay_odometry(d.odometry_delay_steps);
         Ok(source)
+    }
+
+    /// Step i drives with the odometry of step i − `rows` (zero motion where that lies outside the log), each
+    /// step keeping its own duration: the log is on a fixed grid, so rows and steps are the same clock.
+    fn delay_odometry(&mut self, rows: i64) {
+        if rows == 0 {
+            return;
+        }
+        let mut steps: Vec<utias::ReplayStep> = std::mem::take(&mut self.steps).collect();
+        let commands: Vec<(f64, f64)> = steps.iter().map(|s| (s.v, s.omega)).collect();
+        for (i, step) in steps.iter_mut().enumerate() {
+            let from = i64::try_from(i).ok().and_then(|i| i.checked_sub(rows));
+            let (v, omega) = from
+                .and_then(|j| usize::try_from(j).ok())
+                .and_then(|j| commands.get(j).copied())
+                .unwrap_or((0.0, 0.0));
+            step.v = v;
+            step.omega = omega;
+        }
+        self.steps = steps.into_iter();
     }
 
     /// A source over an already-read log (also used by the export round-trip tests).
@@ -304,6 +325,49 @@ mod tests {
         assert_eq!(interpolate(&truth, 0.5), None, "before the truth");
         assert_eq!(interpolate(&truth, 4.5), None, "after the truth");
         assert_eq!(interpolate(&[], 1.0), None);
+    }
+
+    /// The commands the filter gets from a log of rows (time, v = ω = row index + 1), delayed by `rows`.
+    fn delayed_commands(rows: i64) -> Vec<(f64, f64)> {
+        let odometry = (0..6)
+            .map(|i| utias::OdometryRow {
+                time: 0.02 * f64::from(i),
+                v: f64::from(i + 1),
+                omega: f64::from(i + 1),
+            })
+            .collect();
+        let log = utias::Log {
+            robot: 1,
+            odometry,
+            measurements: Vec::new(),
+            groundtruth: None,
+            landmarks: Vec::new(),
+            barcodes: Vec::new(),
+            warnings: Vec::new(),
+        };
+        let mut source = UtiasSource::from_log(log, false).unwrap();
+        source.delay_odometry(rows);
+        std::iter::from_fn(|| source.next_step([0.0; 3]))
+            .map(|s| match s.control {
+                ekf::Control::Velocity { v, omega, .. } => (v, omega),
+                other => panic!("velocity odometry expected, got {other:?}"),
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_delay_shifts_the_odometry_by_whole_rows_with_zero_motion_where_the_log_has_none() {
+        let plain = delayed_commands(0);
+        assert!(!plain.is_empty());
+        let lagged = delayed_commands(2);
+        let led = delayed_commands(-2);
+        assert_eq!(lagged.len(), plain.len(), "a delay keeps every step");
+        for i in 0..plain.len() {
+            let expect_lag = if i >= 2 { plain[i - 2] } else { (0.0, 0.0) };
+            assert_eq!(lagged[i], expect_lag, "step {i} with a lag of 2 rows");
+            let expect_lead = plain.get(i + 2).copied().unwrap_or((0.0, 0.0));
+            assert_eq!(led[i], expect_lead, "step {i} with a lead of 2 rows");
+        }
     }
 
     #[test]

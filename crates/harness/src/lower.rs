@@ -101,6 +101,8 @@ pub struct UtiasSetup {
     pub initial_pose_from_groundtruth: Option<bool>,
     /// `[s_v, s_ω]` multiplying the odometry's (v, ω); `[1, 1]` by default.
     pub odometry_scale: [f64; 2],
+    /// Rows the odometry lags the steps by (`dataset.odometry_delay_steps`); 0 by default.
+    pub odometry_delay_steps: i64,
 }
 
 /// The filter and its prior.
@@ -396,6 +398,7 @@ fn dataset(d: &scenario::Dataset) -> Result<SourceConfig, LowerError> {
             robot: d.robot,
             initial_pose_from_groundtruth: d.initial_pose_from_groundtruth,
             odometry_scale: d.odometry_scale.unwrap_or([1.0, 1.0]),
+            odometry_delay_steps: d.odometry_delay_steps.unwrap_or(0),
         }),
     })
 }

@@ -372,6 +372,11 @@ pub struct Dataset {
     /// that over- or understates (`ekfslam calibrate` fits them). Default: `[1, 1]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub odometry_scale: Option<[f64; 2]>,
+    /// UTIAS: the odometry row a step uses lags the step by this many rows (rows are 0.02 s apart): the robot
+    /// executes a command some time after it is logged (`ekfslam calibrate` fits the lag against the ground
+    /// truth). Negative values lead instead. The first steps of a lag get zero motion. Default 0.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub odometry_delay_steps: Option<i64>,
 }
 
 mod defaults {

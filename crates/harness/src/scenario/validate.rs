@@ -8,6 +8,10 @@ use ekfslam_sim::SimError;
 use super::load::{key_parts, key_path};
 use super::schema::*;
 
+/// How far `dataset.odometry_delay_steps` may shift the odometry (rows, either way): 10 s at 0.02 s, far beyond
+/// any actuation lag, so that a typo is caught.
+pub const MAX_ODOMETRY_DELAY_STEPS: u64 = 500;
+
 /// One broken rule.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Violation {
@@ -335,6 +339,12 @@ impl Dataset {
                         "is for the utias format (velocity odometry); the freiburg format has increments",
                     );
                 }
+                if self.odometry_delay_steps.is_some() {
+                    c.fail(
+                        "dataset.odometry_delay_steps",
+                        "is for the utias format (velocity odometry on a fixed grid)",
+                    );
+                }
             }
             DatasetFormat::Utias => {
                 if self.dir.is_none() {
@@ -350,6 +360,17 @@ impl Dataset {
                     for (i, s) in scale.iter().enumerate() {
                         c.positive(&format!("dataset.odometry_scale[{i}]"), *s);
                     }
+                }
+                if let Some(d) = self.odometry_delay_steps
+                    && d.unsigned_abs() > MAX_ODOMETRY_DELAY_STEPS
+                {
+                    c.fail(
+                        "dataset.odometry_delay_steps",
+                        format!(
+                            "must lie within ±{MAX_ODOMETRY_DELAY_STEPS} rows (±{} s at 0.02 s)",
+                            MAX_ODOMETRY_DELAY_STEPS as f64 * 0.02
+                        ),
+                    );
                 }
             }
         }
@@ -377,6 +398,31 @@ mod tests {
             );
         }
         v
+    }
+
+    #[test]
+    fn an_odometry_delay_is_bounded_and_only_for_utias() {
+        let utias = |delay: i64| {
+            let mut s: Scenario =
+                toml::from_str(include_str!("../../../../scenarios/mrclam2_r1.toml")).unwrap();
+            if let Some(d) = s.dataset.as_mut() {
+                d.odometry_delay_steps = Some(delay);
+            }
+            assert_schema_keys(&s)
+        };
+        assert_eq!(utias(MAX_ODOMETRY_DELAY_STEPS as i64), vec![]);
+        assert_eq!(utias(-(MAX_ODOMETRY_DELAY_STEPS as i64)), vec![]);
+        for bad in [MAX_ODOMETRY_DELAY_STEPS as i64 + 1, i64::MIN] {
+            let v = utias(bad);
+            assert_eq!(v.len(), 1, "{v:#?}");
+            assert_eq!(v[0].key, "dataset.odometry_delay_steps");
+            assert!(v[0].message.contains("±500 rows"), "{}", v[0].message);
+        }
+        let mut s: Scenario = toml::from_str(crate::builtins::scenario("freiburg").unwrap()).unwrap();
+        s.dataset.as_mut().unwrap().odometry_delay_steps = Some(3);
+        let v = assert_schema_keys(&s);
+        assert_eq!(v.len(), 1, "{v:#?}");
+        assert_eq!(v[0].key, "dataset.odometry_delay_steps");
     }
 
     #[test]

@@ -191,7 +191,10 @@ fn dataset2_robot1_calibrates_replays_with_a_per_landmark_report_and_no_suspect_
         stdout.contains("odometry_delay_steps = 8"),
         "calibrate prints the lag for the [dataset] section: {stdout}"
     );
-    assert_eq!(c["truth_glitches"], 47, "robot 1's Vicon heading drops out 47 times");
+    assert_eq!(
+        c["truth_glitches"], 47,
+        "robot 1's Vicon heading drops out 47 times"
+    );
     let mut csv = csv::Reader::from_path(out.join("landmarks.csv")).unwrap();
     let headers: Vec<String> = csv.headers().unwrap().iter().map(String::from).collect();
     assert_eq!(

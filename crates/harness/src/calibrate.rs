@@ -536,7 +536,10 @@ pub fn format_report(c: &Calibration) -> String {
     if c.truth_glitches > 0 {
         line(
             "truth dropouts left out",
-            format!("{} steps (heading jumps beyond {GLITCH_RATE} rad/s)", c.truth_glitches),
+            format!(
+                "{} steps (heading jumps beyond {GLITCH_RATE} rad/s)",
+                c.truth_glitches
+            ),
         );
     }
     line(

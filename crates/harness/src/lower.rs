@@ -422,36 +422,59 @@ fn data_file(key: &'static str, p: &std::path::Path) -> Result<DataFile, LowerEr
     }
 }
 
+/// The simulator's robot, in SI units and radians.
+pub fn robot_config(r: &scenario::Robot) -> sim::RobotConfig {
+    sim::RobotConfig {
+        radius: r.radius,
+        initial_pose: to_sim_pose(pose_rad(r.initial_pose)),
+        initial_cov: diag_cov(r.initial_sigma),
+        alphas: r.alphas,
+        noise: sim::NoiseMode::Actuation,
+    }
+}
+
+/// The simulator's sensor, in SI units and radians.
+pub fn sensor_config(sensor: &scenario::Sensor) -> sim::SensorConfig {
+    sim::SensorConfig {
+        kind: match sensor.kind {
+            scenario::MeasurementKind::RangeBearing => sim::MeasurementKind::RangeBearing,
+            scenario::MeasurementKind::Cartesian => sim::MeasurementKind::Cartesian,
+        },
+        min_range: sensor.min_range,
+        max_range: sensor.max_range,
+        fov: sensor.fov_deg.to_radians(),
+        sigma_range0: sensor.sigma_range,
+        k_range: sensor.sigma_range_per_m,
+        sigma_bearing: sensor.sigma_bearing_deg.to_radians(),
+        sigma_xy: sensor.sigma_xy,
+        p_detect: sensor.p_detect,
+        clutter_rate: sensor.clutter_rate,
+        report_ids: sensor.report_ids,
+        period: sensor.period,
+    }
+}
+
+/// Where the scenario spells a simulator field of `section` ("robot" or "sensor"), and the scale from SI to the
+/// scenario's unit: the one place, with [`robot_config`] and [`sensor_config`], that knows the two spellings.
+pub fn schema_field(section: &str, field: &str) -> (String, f64) {
+    let degrees = 180.0 / std::f64::consts::PI;
+    match (section, field) {
+        ("sensor", "fov") => ("sensor.fov_deg".into(), degrees),
+        ("sensor", "sigma_range0") => ("sensor.sigma_range".into(), 1.0),
+        ("sensor", "k_range") => ("sensor.sigma_range_per_m".into(), 1.0),
+        ("sensor", "sigma_bearing") => ("sensor.sigma_bearing_deg".into(), degrees),
+        _ => (format!("{section}.{field}"), 1.0),
+    }
+}
+
 fn sim_setup(s: &Scenario) -> Result<SimSetup, LowerError> {
     let w = s.world.as_ref().ok_or(LowerError::Missing("world"))?;
     let plan = s.plan.as_ref().ok_or(LowerError::Missing("plan"))?;
     let sensor = &s.sensor;
     let config = sim::SimConfig {
         world: world_config(w),
-        robot: sim::RobotConfig {
-            radius: s.robot.radius,
-            initial_pose: to_sim_pose(pose_rad(s.robot.initial_pose)),
-            initial_cov: diag_cov(s.robot.initial_sigma),
-            alphas: s.robot.alphas,
-            noise: sim::NoiseMode::Actuation,
-        },
-        sensor: sim::SensorConfig {
-            kind: match sensor.kind {
-                scenario::MeasurementKind::RangeBearing => sim::MeasurementKind::RangeBearing,
-                scenario::MeasurementKind::Cartesian => sim::MeasurementKind::Cartesian,
-            },
-            min_range: sensor.min_range,
-            max_range: sensor.max_range,
-            fov: sensor.fov_deg.to_radians(),
-            sigma_range0: sensor.sigma_range,
-            k_range: sensor.sigma_range_per_m,
-            sigma_bearing: sensor.sigma_bearing_deg.to_radians(),
-            sigma_xy: sensor.sigma_xy,
-            p_detect: sensor.p_detect,
-            clutter_rate: sensor.clutter_rate,
-            report_ids: sensor.report_ids,
-            period: sensor.period,
-        },
+        robot: robot_config(&s.robot),
+        sensor: sensor_config(sensor),
         dt: s.dt,
         noise_free: s.noise_free,
     };

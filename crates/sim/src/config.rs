@@ -374,86 +374,202 @@ impl LandmarkLayout {
     }
 }
 
+/// What one number of the configuration must satisfy, stated once as data: the simulator checks its SI values with
+/// it, and a front end that spells a field in other units (degrees for radians) reports the same rule in its own
+/// units ([`Rule::describe`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rule {
+    /// Finite.
+    Finite,
+    /// Finite and ≥ 0.
+    NonNegative,
+    /// Finite and > 0.
+    Positive,
+    /// In (0, max].
+    PositiveUpTo(Real),
+    /// In [0, max].
+    Within(Real),
+    /// At least min (an integer count such as a period).
+    AtLeast(Real),
+}
+
+impl Rule {
+    /// Whether an SI `value` obeys the rule.
+    pub fn holds(self, value: Real) -> bool {
+        value.is_finite()
+            && match self {
+                Rule::Finite => true,
+                Rule::NonNegative => value >= 0.0,
+                Rule::Positive => value > 0.0,
+                Rule::PositiveUpTo(max) => value > 0.0 && value <= max,
+                Rule::Within(max) => (0.0..=max).contains(&value),
+                Rule::AtLeast(min) => value >= min,
+            }
+    }
+
+    /// What would be valid, for a field spelled in units of `1/scale` SI units (`scale` = 180/π for degrees, 1 for
+    /// SI): e.g. "must be in (0, 360]".
+    pub fn describe(self, scale: Real) -> String {
+        match self {
+            Rule::Finite => "must be a finite number".into(),
+            Rule::NonNegative => "must be >= 0".into(),
+            Rule::Positive => "must be > 0".into(),
+            Rule::PositiveUpTo(max) => format!("must be in (0, {}]", round_bound(max * scale)),
+            Rule::Within(max) => format!("must be in [0, {}]", round_bound(max * scale)),
+            Rule::AtLeast(min) => format!("must be >= {}", round_bound(min * scale)),
+        }
+    }
+}
+
+/// A bound converted to other units, without the last-bit noise of the conversion (2π · 180/π prints as 360).
+fn round_bound(v: Real) -> Real {
+    let rounded = (v * 1e9).round() / 1e9;
+    if (rounded - v).abs() <= 1e-12 * v.abs().max(1.0) {
+        rounded
+    } else {
+        v
+    }
+}
+
+/// One field's rule: its name (as the simulator spells it), the rule, and the field's value(s) read from a
+/// configuration (an array field gives one value per element).
+pub struct FieldRule<C> {
+    pub field: &'static str,
+    pub rule: Rule,
+    pub values: fn(&C) -> Vec<Real>,
+}
+
+impl<C> FieldRule<C> {
+    /// Each element that breaks the rule: (element index, or `None` for a scalar field; the value).
+    pub fn violations(&self, config: &C) -> Vec<(Option<usize>, Real)> {
+        let values = (self.values)(config);
+        let array = values.len() > 1;
+        values
+            .into_iter()
+            .enumerate()
+            .filter(|(_, v)| !self.rule.holds(*v))
+            .map(|(i, v)| (array.then_some(i), v))
+            .collect()
+    }
+}
+
 impl RobotConfig {
+    /// The robot's single-field rules (Σ0's positive semi-definiteness is checked with the world).
+    pub const RULES: &'static [FieldRule<RobotConfig>] = &[
+        FieldRule {
+            field: "radius",
+            rule: Rule::Positive,
+            values: |r| vec![r.radius],
+        },
+        FieldRule {
+            field: "initial_pose",
+            rule: Rule::Finite,
+            values: |r| vec![r.initial_pose.x, r.initial_pose.y, r.initial_pose.theta],
+        },
+        FieldRule {
+            field: "alphas",
+            rule: Rule::NonNegative,
+            values: |r| r.alphas.to_vec(),
+        },
+    ];
+
     fn validate_fields(&self) -> Result<(), SimError> {
-        if !(self.radius.is_finite() && self.radius > 0.0) {
-            return Err(invalid("robot.radius", self.radius, "must be positive"));
-        }
-        let Pose2 { x, y, theta } = self.initial_pose;
-        if ![x, y, theta].iter().all(|v| v.is_finite()) {
-            return Err(SimError::InvalidValue {
-                field: "robot.initial_pose".into(),
-                reason: format!("({x}, {y}, {theta}) must be finite"),
-            });
-        }
+        first_violation("robot", Self::RULES, self)?;
         if !self.initial_cov.iter().flatten().all(|v| v.is_finite()) {
             return Err(SimError::InitialCovNotPsd {
                 reason: "it has a non-finite entry".into(),
             });
-        }
-        for (i, alpha) in self.alphas.iter().enumerate() {
-            if !(alpha.is_finite() && *alpha >= 0.0) {
-                return Err(invalid(
-                    &format!("robot.alphas[{i}] (alpha{})", i + 1),
-                    *alpha,
-                    "must be >= 0",
-                ));
-            }
         }
         Ok(())
     }
 }
 
 impl SensorConfig {
-    fn validate_fields(&self) -> Result<(), SimError> {
-        let non_negative = |name: &str, value: Real| {
-            if value.is_finite() && value >= 0.0 {
-                Ok(())
-            } else {
-                Err(invalid(&format!("sensor.{name}"), value, "must be >= 0"))
-            }
-        };
-        non_negative("min_range", self.min_range)?;
-        if !(self.max_range.is_finite() && self.max_range > self.min_range) {
-            return Err(invalid(
-                "sensor.max_range",
-                self.max_range,
-                &format!("must exceed sensor.min_range ({})", self.min_range),
-            ));
+    /// The sensor's single-field rules; [`SensorConfig::range_order`] is the one rule across fields.
+    pub const RULES: &'static [FieldRule<SensorConfig>] = &[
+        FieldRule {
+            field: "min_range",
+            rule: Rule::NonNegative,
+            values: |s| vec![s.min_range],
+        },
+        FieldRule {
+            field: "max_range",
+            rule: Rule::Positive,
+            values: |s| vec![s.max_range],
+        },
+        FieldRule {
+            field: "fov",
+            rule: Rule::PositiveUpTo(TAU),
+            values: |s| vec![s.fov],
+        },
+        FieldRule {
+            field: "sigma_range0",
+            rule: Rule::NonNegative,
+            values: |s| vec![s.sigma_range0],
+        },
+        FieldRule {
+            field: "k_range",
+            rule: Rule::NonNegative,
+            values: |s| vec![s.k_range],
+        },
+        FieldRule {
+            field: "sigma_bearing",
+            rule: Rule::NonNegative,
+            values: |s| vec![s.sigma_bearing],
+        },
+        FieldRule {
+            field: "sigma_xy",
+            rule: Rule::NonNegative,
+            values: |s| vec![s.sigma_xy],
+        },
+        FieldRule {
+            field: "p_detect",
+            rule: Rule::Within(1.0),
+            values: |s| vec![s.p_detect],
+        },
+        FieldRule {
+            field: "clutter_rate",
+            rule: Rule::Within(MAX_CLUTTER_RATE),
+            values: |s| vec![s.clutter_rate],
+        },
+        FieldRule {
+            field: "period",
+            rule: Rule::AtLeast(1.0),
+            values: |s| vec![s.period as Real],
+        },
+    ];
+
+    /// The rule across fields: `max_range` must exceed `min_range` (when both are finite). `Err` says what would be
+    /// valid, for the field `max_range`.
+    pub fn range_order(min_range: Real, max_range: Real) -> Result<(), String> {
+        if !(min_range.is_finite() && max_range.is_finite()) || max_range > min_range {
+            Ok(())
+        } else {
+            Err(format!("must exceed sensor.min_range ({min_range})"))
         }
-        if !(self.fov > 0.0 && self.fov <= TAU) {
-            return Err(invalid(
-                "sensor.fov",
-                self.fov,
-                "must be in (0, 2*pi] radians",
-            ));
-        }
-        non_negative("sigma_range0", self.sigma_range0)?;
-        non_negative("k_range", self.k_range)?;
-        non_negative("sigma_bearing", self.sigma_bearing)?;
-        non_negative("sigma_xy", self.sigma_xy)?;
-        if !(0.0..=1.0).contains(&self.p_detect) {
-            return Err(invalid(
-                "sensor.p_detect",
-                self.p_detect,
-                "must be a probability in [0, 1]",
-            ));
-        }
-        if !(self.clutter_rate >= 0.0 && self.clutter_rate <= MAX_CLUTTER_RATE) {
-            return Err(invalid(
-                "sensor.clutter_rate",
-                self.clutter_rate,
-                &format!("must be in [0, {MAX_CLUTTER_RATE}] false detections per scan"),
-            ));
-        }
-        if self.period == 0 {
-            return Err(SimError::InvalidValue {
-                field: "sensor.period".into(),
-                reason: "must be >= 1".into(),
-            });
-        }
-        Ok(())
     }
+
+    fn validate_fields(&self) -> Result<(), SimError> {
+        first_violation("sensor", Self::RULES, self)?;
+        Self::range_order(self.min_range, self.max_range).map_err(|rule| SimError::InvalidValue {
+            field: "sensor.max_range".into(),
+            reason: format!("{} {rule}", self.max_range),
+        })
+    }
+}
+
+/// The first broken rule of `rules` on `config`, as the simulator reports it (`section.field[i]: value rule`).
+fn first_violation<C>(section: &str, rules: &[FieldRule<C>], config: &C) -> Result<(), SimError> {
+    for r in rules {
+        if let Some((index, value)) = r.violations(config).into_iter().next() {
+            let field = match index {
+                Some(i) => format!("{section}.{}[{i}]", r.field),
+                None => format!("{section}.{}", r.field),
+            };
+            return Err(invalid(&field, value, &r.rule.describe(1.0)));
+        }
+    }
+    Ok(())
 }
 
 fn invalid(field: &str, value: Real, rule: &str) -> SimError {

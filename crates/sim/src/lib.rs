@@ -23,9 +23,9 @@ mod simulator;
 mod world;
 
 pub use config::{
-    Landmark, LandmarkLayout, MAX_ARENA_COORDINATE, MAX_CLUTTER_RATE, MAX_LANDMARKS,
-    MIN_ROBOT_RADIUS, MeasurementKind, NoiseMode, Obstacle, RobotConfig, SensorConfig, SimConfig,
-    WorldConfig,
+    FieldRule, Landmark, LandmarkLayout, MAX_ARENA_COORDINATE, MAX_CLUTTER_RATE, MAX_LANDMARKS,
+    MIN_ROBOT_RADIUS, MeasurementKind, NoiseMode, Obstacle, RobotConfig, Rule, SensorConfig,
+    SimConfig, WorldConfig,
 };
 pub use error::{PoseSource, SimError};
 pub use motion::{Odometry, arc_motion, motion_noise_variances};

@@ -52,6 +52,24 @@ impl Checks {
             show_value: false,
         });
     }
+    /// The simulator's rules for `section`, applied to the lowered `config` and reported at the scenario's keys in the
+    /// scenario's units ([`crate::lower::schema_field`]).
+    fn sim_rules<C>(&mut self, section: &str, rules: &[ekfslam_sim::FieldRule<C>], config: &C) {
+        for r in rules {
+            let (key, scale) = crate::lower::schema_field(section, r.field);
+            for (index, value) in r.violations(config) {
+                let key = match index {
+                    Some(i) => format!("{key}[{i}]"),
+                    None => key.clone(),
+                };
+                if value.is_finite() {
+                    self.fail(key, r.rule.describe(scale));
+                } else {
+                    self.fail(key, "must be a finite number");
+                }
+            }
+        }
+    }
     fn finite(&mut self, key: &str, v: f64) -> bool {
         if !v.is_finite() {
             self.fail(key, "must be a finite number");
@@ -176,48 +194,26 @@ impl Scenario {
 
 impl Robot {
     fn check(&self, c: &mut Checks) {
-        c.positive("robot.radius", self.radius);
-        for (i, v) in self.initial_pose.iter().enumerate() {
-            c.finite(&format!("robot.initial_pose[{i}]"), *v);
-        }
+        c.sim_rules(
+            "robot",
+            ekfslam_sim::RobotConfig::RULES,
+            &crate::lower::robot_config(self),
+        );
         for (i, v) in self.initial_sigma.iter().enumerate() {
             c.non_negative(&format!("robot.initial_sigma[{i}]"), *v);
-        }
-        for (i, v) in self.alphas.iter().enumerate() {
-            c.non_negative(&format!("robot.alphas[{i}]"), *v);
         }
     }
 }
 
 impl Sensor {
     fn check(&self, c: &mut Checks) {
-        c.non_negative("sensor.min_range", self.min_range);
-        c.positive("sensor.max_range", self.max_range);
-        if self.max_range.is_finite() && self.min_range >= self.max_range {
-            c.fail(
-                "sensor.max_range",
-                format!("must be > sensor.min_range ({})", self.min_range),
-            );
-        }
-        c.in_range("sensor.fov_deg", self.fov_deg, 0.0, 360.0, true, false);
-        c.non_negative("sensor.sigma_range", self.sigma_range);
-        c.non_negative("sensor.sigma_range_per_m", self.sigma_range_per_m);
-        c.non_negative("sensor.sigma_bearing_deg", self.sigma_bearing_deg);
-        c.non_negative("sensor.sigma_xy", self.sigma_xy);
-        c.in_range("sensor.p_detect", self.p_detect, 0.0, 1.0, false, false);
-        c.in_range(
-            "sensor.clutter_rate",
-            self.clutter_rate,
-            0.0,
-            ekfslam_sim::MAX_CLUTTER_RATE,
-            false,
-            false,
+        c.sim_rules(
+            "sensor",
+            ekfslam_sim::SensorConfig::RULES,
+            &crate::lower::sensor_config(self),
         );
-        if self.period == 0 {
-            c.fail(
-                "sensor.period",
-                "must be >= 1 (a scan every `period`-th step)",
-            );
+        if let Err(rule) = ekfslam_sim::SensorConfig::range_order(self.min_range, self.max_range) {
+            c.fail("sensor.max_range", rule);
         }
     }
 }
@@ -401,6 +397,45 @@ mod tests {
     }
 
     #[test]
+    fn every_simulator_rule_is_reported_at_a_key_of_the_schema_in_its_units() {
+        let s = square();
+        let fields = ekfslam_sim::RobotConfig::RULES
+            .iter()
+            .map(|r| ("robot", r.field))
+            .chain(
+                ekfslam_sim::SensorConfig::RULES
+                    .iter()
+                    .map(|r| ("sensor", r.field)),
+            );
+        for (section, field) in fields {
+            let (key, _) = crate::lower::schema_field(section, field);
+            assert!(
+                lookup_value(&s, &key).is_some(),
+                "{section}.{field} maps to `{key}`, not a key of the schema"
+            );
+        }
+        let mut s = square();
+        s.sensor.fov_deg = 400.0;
+        s.sensor.sigma_bearing_deg = -1.0;
+        s.sensor.min_range = f64::NAN;
+        let v = assert_schema_keys(&s);
+        let message = |key: &str| {
+            v.iter()
+                .find(|p| p.key == key)
+                .map(|p| p.message.clone())
+                .unwrap_or_default()
+        };
+        assert_eq!(
+            message("sensor.fov_deg"),
+            "must be in (0, 360]",
+            "in degrees, not radians"
+        );
+        assert_eq!(message("sensor.sigma_bearing_deg"), "must be >= 0");
+        assert_eq!(message("sensor.min_range"), "must be a finite number");
+        assert_eq!(v.len(), 3, "{v:#?}");
+    }
+
+    #[test]
     fn an_odometry_delay_is_bounded_and_only_for_utias() {
         let utias = |delay: i64| {
             let mut s: Scenario =
@@ -418,7 +453,8 @@ mod tests {
             assert_eq!(v[0].key, "dataset.odometry_delay_steps");
             assert!(v[0].message.contains("±500 rows"), "{}", v[0].message);
         }
-        let mut s: Scenario = toml::from_str(crate::builtins::scenario("freiburg").unwrap()).unwrap();
+        let mut s: Scenario =
+            toml::from_str(crate::builtins::scenario("freiburg").unwrap()).unwrap();
         s.dataset.as_mut().unwrap().odometry_delay_steps = Some(3);
         let v = assert_schema_keys(&s);
         assert_eq!(v.len(), 1, "{v:#?}");

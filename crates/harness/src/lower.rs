@@ -454,16 +454,31 @@ pub fn sensor_config(sensor: &scenario::Sensor) -> sim::SensorConfig {
     }
 }
 
-/// Where the scenario spells a simulator field of `section` ("robot" or "sensor"), and the scale from SI to the
-/// scenario's unit: the one place, with [`robot_config`] and [`sensor_config`], that knows the two spellings.
-pub fn schema_field(section: &str, field: &str) -> (String, f64) {
+/// Where the scenario spells a simulator field (`sensor.fov`, `plan.segments[2].omega`, `limits.v_max`), and the
+/// scale from SI to the scenario's unit: the one place, with the lowering functions, that knows both spellings.
+pub fn schema_key(sim_field: &str) -> (String, f64) {
     let degrees = 180.0 / std::f64::consts::PI;
-    match (section, field) {
-        ("sensor", "fov") => ("sensor.fov_deg".into(), degrees),
-        ("sensor", "sigma_range0") => ("sensor.sigma_range".into(), 1.0),
-        ("sensor", "k_range") => ("sensor.sigma_range_per_m".into(), 1.0),
-        ("sensor", "sigma_bearing") => ("sensor.sigma_bearing_deg".into(), degrees),
-        _ => (format!("{section}.{field}"), 1.0),
+    let renamed = |key: &str| (key.to_string(), 1.0);
+    match sim_field {
+        "sensor.fov" => ("sensor.fov_deg".into(), degrees),
+        "sensor.sigma_range0" => renamed("sensor.sigma_range"),
+        "sensor.k_range" => renamed("sensor.sigma_range_per_m"),
+        "sensor.sigma_bearing" => ("sensor.sigma_bearing_deg".into(), degrees),
+        "limits.v_max" => renamed("controller.v_max"),
+        "limits.omega_max" => ("controller.omega_max_deg".into(), degrees),
+        "limits.goal_tolerance" => renamed("controller.goal_tolerance"),
+        "plan.corners.radius" => renamed("plan.corner_radius"),
+        f if f.starts_with("plan.") && f.ends_with("omega") => (format!("{f}_deg"), degrees),
+        f => renamed(f),
+    }
+}
+
+/// What the controller may command, in SI units and radians.
+pub fn plan_limits(c: &scenario::Controller) -> sim::plan::Limits {
+    sim::plan::Limits {
+        v_max: c.v_max,
+        omega_max: c.omega_max_deg.to_radians(),
+        goal_tolerance: c.goal_tolerance,
     }
 }
 
@@ -481,11 +496,7 @@ fn sim_setup(s: &Scenario) -> Result<SimSetup, LowerError> {
     Ok(SimSetup {
         config,
         plan: sim_plan(plan),
-        limits: sim::plan::Limits {
-            v_max: s.controller.v_max,
-            omega_max: s.controller.omega_max_deg.to_radians(),
-            goal_tolerance: s.controller.goal_tolerance,
-        },
+        limits: plan_limits(&s.controller),
         follow: match s.controller.follow {
             scenario::Follow::Estimate => Follow::Estimate,
             scenario::Follow::Truth => Follow::Truth,
@@ -574,7 +585,8 @@ pub fn world_config(w: &scenario::World) -> sim::WorldConfig {
     }
 }
 
-fn sim_plan(plan: &scenario::Plan) -> sim::plan::Plan {
+/// The simulator's plan, in SI units and radians.
+pub fn sim_plan(plan: &scenario::Plan) -> sim::plan::Plan {
     use sim::plan::{CornerStyle, Plan, Segment};
     match plan {
         scenario::Plan::Square {

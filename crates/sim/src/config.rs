@@ -391,6 +391,8 @@ pub enum Rule {
     Within(Real),
     /// At least min (an integer count such as a period).
     AtLeast(Real),
+    /// |value| ≤ max.
+    MagnitudeAtMost(Real),
 }
 
 impl Rule {
@@ -404,6 +406,8 @@ impl Rule {
                 Rule::PositiveUpTo(max) => value > 0.0 && value <= max,
                 Rule::Within(max) => (0.0..=max).contains(&value),
                 Rule::AtLeast(min) => value >= min,
+                // A bound computed in another unit may carry a last-bit error: 1e-12 relative slack.
+                Rule::MagnitudeAtMost(max) => value.abs() <= max * (1.0 + 1e-12),
             }
     }
 
@@ -417,6 +421,9 @@ impl Rule {
             Rule::PositiveUpTo(max) => format!("must be in (0, {}]", round_bound(max * scale)),
             Rule::Within(max) => format!("must be in [0, {}]", round_bound(max * scale)),
             Rule::AtLeast(min) => format!("must be >= {}", round_bound(min * scale)),
+            Rule::MagnitudeAtMost(max) => {
+                format!("must be within ±{}", round_bound(max * scale))
+            }
         }
     }
 }

@@ -56,7 +56,7 @@ impl Checks {
     /// scenario's units ([`crate::lower::schema_field`]).
     fn sim_rules<C>(&mut self, section: &str, rules: &[ekfslam_sim::FieldRule<C>], config: &C) {
         for r in rules {
-            let (key, scale) = crate::lower::schema_field(section, r.field);
+            let (key, scale) = crate::lower::schema_key(&format!("{section}.{}", r.field));
             for (index, value) in r.violations(config) {
                 let key = match index {
                     Some(i) => format!("{key}[{i}]"),
@@ -98,11 +98,6 @@ impl Checks {
             self.fail(key, format!("must be in {l}{lo}, {hi}{h}"));
         }
     }
-    fn point(&mut self, key: &str, p: [f64; 2]) {
-        for (i, v) in p.iter().enumerate() {
-            self.finite(&format!("{key}[{i}]"), *v);
-        }
-    }
 }
 
 impl Scenario {
@@ -142,11 +137,20 @@ impl Scenario {
             c.world(e);
         }
         if let Some(p) = &self.plan {
-            p.check(&mut c);
+            let limits = crate::lower::plan_limits(&self.controller);
+            for v in crate::lower::sim_plan(p).violations(&limits) {
+                let (key, scale) = crate::lower::schema_key(&v.field);
+                let message = if v.value.is_finite() {
+                    let bound = v
+                        .bound_from
+                        .map(|b| format!(" ({})", crate::lower::schema_key(b).0));
+                    format!("{}{}", v.rule.describe(scale), bound.unwrap_or_default())
+                } else {
+                    "must be a finite number".into()
+                };
+                c.fail(key, message);
+            }
         }
-        c.positive("controller.v_max", self.controller.v_max);
-        c.positive("controller.omega_max_deg", self.controller.omega_max_deg);
-        c.positive("controller.goal_tolerance", self.controller.goal_tolerance);
         match (&self.dataset, &self.world, &self.plan) {
             (Some(d), _, _) => d.check(&mut c),
             (None, None, _) => c.fail(
@@ -248,71 +252,6 @@ impl Filter {
     }
 }
 
-impl Plan {
-    fn check(&self, c: &mut Checks) {
-        match self {
-            Plan::Square {
-                side,
-                laps,
-                corners,
-                corner_radius,
-                ..
-            } => {
-                c.positive("plan.side", *side);
-                if *laps == 0 {
-                    c.fail("plan.laps", "must be >= 1");
-                }
-                if *corners == Corners::Round {
-                    c.in_range(
-                        "plan.corner_radius",
-                        *corner_radius,
-                        0.0,
-                        side / 2.0,
-                        true,
-                        false,
-                    );
-                }
-            }
-            Plan::Octagon { side, laps, .. } => {
-                c.positive("plan.side", *side);
-                if *laps == 0 {
-                    c.fail("plan.laps", "must be >= 1");
-                }
-            }
-            Plan::Circle {
-                v,
-                omega_deg,
-                duration,
-            } => {
-                c.finite("plan.v", *v);
-                c.finite("plan.omega_deg", *omega_deg);
-                c.positive("plan.duration", *duration);
-            }
-            Plan::Waypoints { points, laps } => {
-                if points.is_empty() {
-                    c.fail("plan.points", "must list at least one waypoint");
-                }
-                for (i, p) in points.iter().enumerate() {
-                    c.point(&format!("plan.points[{i}]"), *p);
-                }
-                if *laps == 0 {
-                    c.fail("plan.laps", "must be >= 1");
-                }
-            }
-            Plan::Schedule { segments } => {
-                if segments.is_empty() {
-                    c.fail("plan.segments", "must list at least one segment");
-                }
-                for (i, s) in segments.iter().enumerate() {
-                    c.finite(&format!("plan.segments[{i}].v"), s.v);
-                    c.finite(&format!("plan.segments[{i}].omega_deg"), s.omega_deg);
-                    c.positive(&format!("plan.segments[{i}].duration"), s.duration);
-                }
-            }
-        }
-    }
-}
-
 impl Dataset {
     fn check(&self, c: &mut Checks) {
         match self.format {
@@ -408,7 +347,7 @@ mod tests {
                     .map(|r| ("sensor", r.field)),
             );
         for (section, field) in fields {
-            let (key, _) = crate::lower::schema_field(section, field);
+            let (key, _) = crate::lower::schema_key(&format!("{section}.{field}"));
             assert!(
                 lookup_value(&s, &key).is_some(),
                 "{section}.{field} maps to `{key}`, not a key of the schema"
@@ -433,6 +372,22 @@ mod tests {
         assert_eq!(message("sensor.sigma_bearing_deg"), "must be >= 0");
         assert_eq!(message("sensor.min_range"), "must be a finite number");
         assert_eq!(v.len(), 3, "{v:#?}");
+
+        // The plan's rules too, with the bound named at its own key and in its units.
+        let mut s = square();
+        s.controller.omega_max_deg = 30.0;
+        s.plan = Some(Plan::Circle {
+            v: 0.1,
+            omega_deg: 45.0,
+            duration: 10.0,
+        });
+        let v = assert_schema_keys(&s);
+        assert_eq!(v.len(), 1, "{v:#?}");
+        assert_eq!(v[0].key, "plan.omega_deg");
+        assert_eq!(
+            v[0].message,
+            "must be within ±30 (controller.omega_max_deg)"
+        );
     }
 
     #[test]
@@ -503,7 +458,7 @@ mod tests {
             segments: vec![Segment {
                 v: f64::INFINITY,
                 omega_deg: f64::NAN,
-                duration: 0.0,
+                duration: -1.0,
             }],
         });
         let v = assert_schema_keys(&s);

@@ -1,6 +1,6 @@
 //! Compiling a [`Plan`] into legs, generated lazily.
 
-use super::{CornerStyle, Limits, MAX_SEGMENTS, MAX_WAYPOINTS, Plan, PlanError, Segment};
+use super::{CornerStyle, Limits, MAX_SEGMENTS, MAX_WAYPOINTS, Plan, PlanError};
 use crate::{Pose2, Real, wrap_angle};
 use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
 
@@ -187,7 +187,9 @@ fn route_leg(route: &Route, style: &mut Style, next: &mut u64) -> Option<Leg> {
 }
 
 pub(crate) fn compile(plan: &Plan, start: Pose2, limits: &Limits) -> Result<Legs, PlanError> {
-    check_limits(limits)?;
+    if let Some(v) = plan.violations(limits).first() {
+        return Err(PlanError::from_violation(v));
+    }
     let along = |route: Route, style: Style| Legs {
         source: Source::Route {
             route,
@@ -202,19 +204,10 @@ pub(crate) fn compile(plan: &Plan, start: Pose2, limits: &Limits) -> Result<Legs
             corners,
             counter_clockwise,
         } => {
-            check_positive("plan.side", *side)?;
-            check_laps(*laps)?;
             let route = polygon(start, *side, FRAC_PI_2, 4, *laps, *counter_clockwise);
             match corners {
                 CornerStyle::RotateInPlace => Ok(along(route, Style::StopEverywhere)),
                 CornerStyle::Round { radius } => {
-                    check_positive("plan.corners.radius", *radius)?;
-                    if *radius > 0.5 * side {
-                        return Err(PlanError::invalid(
-                            "plan.corners.radius",
-                            format!("{radius} must not exceed half the side ({})", 0.5 * side),
-                        ));
-                    }
                     let speed = limits.v_max.min(limits.omega_max * radius);
                     Ok(along(
                         route,
@@ -231,31 +224,16 @@ pub(crate) fn compile(plan: &Plan, start: Pose2, limits: &Limits) -> Result<Legs
             side,
             laps,
             counter_clockwise,
-        } => {
-            check_positive("plan.side", *side)?;
-            check_laps(*laps)?;
-            Ok(along(
-                polygon(start, *side, FRAC_PI_4, 8, *laps, *counter_clockwise),
-                Style::StopEverywhere,
-            ))
-        }
-        Plan::Circle { v, omega, duration } => Ok(listed(vec![drive(
-            &Segment {
-                v: *v,
-                omega: *omega,
-                duration: *duration,
-            },
-            "plan",
-            limits,
-        )?])),
+        } => Ok(along(
+            polygon(start, *side, FRAC_PI_4, 8, *laps, *counter_clockwise),
+            Style::StopEverywhere,
+        )),
+        Plan::Circle { v, omega, duration } => Ok(listed(vec![Leg::Drive {
+            v: *v,
+            omega: *omega,
+            duration: *duration,
+        }])),
         Plan::Waypoints { points, laps } => {
-            check_laps(*laps)?;
-            if points.is_empty() {
-                return Err(PlanError::invalid(
-                    "plan.points",
-                    "needs at least one point",
-                ));
-            }
             if points.len() > MAX_WAYPOINTS {
                 return Err(PlanError::invalid(
                     "plan.points",
@@ -263,15 +241,6 @@ pub(crate) fn compile(plan: &Plan, start: Pose2, limits: &Limits) -> Result<Legs
                         "{} points exceed the limit of {MAX_WAYPOINTS}",
                         points.len()
                     ),
-                ));
-            }
-            if let Some(i) = points
-                .iter()
-                .position(|p| !(p[0].is_finite() && p[1].is_finite()))
-            {
-                return Err(PlanError::invalid(
-                    &format!("plan.points[{i}]"),
-                    "must be finite",
                 ));
             }
             let route = Route {
@@ -296,12 +265,16 @@ pub(crate) fn compile(plan: &Plan, start: Pose2, limits: &Limits) -> Result<Legs
                     ),
                 ));
             }
-            segments
-                .iter()
-                .enumerate()
-                .map(|(i, s)| drive(s, &format!("plan.segments[{i}]"), limits))
-                .collect::<Result<Vec<_>, _>>()
-                .map(listed)
+            Ok(listed(
+                segments
+                    .iter()
+                    .map(|g| Leg::Drive {
+                        v: g.v,
+                        omega: g.omega,
+                        duration: g.duration,
+                    })
+                    .collect(),
+            ))
         }
     }
 }
@@ -393,55 +366,6 @@ fn direction(from: [Real; 2], to: [Real; 2]) -> Option<Real> {
     (dx != 0.0 || dy != 0.0).then(|| dy.atan2(dx))
 }
 
-fn drive(segment: &Segment, field: &str, limits: &Limits) -> Result<Leg, PlanError> {
-    let Segment { v, omega, duration } = *segment;
-    let slack = 1.0 + 1e-12;
-    if !(v.is_finite() && v.abs() <= limits.v_max * slack) {
-        return Err(PlanError::invalid(
-            &format!("{field}.v"),
-            format!("{v} exceeds limits.v_max ({})", limits.v_max),
-        ));
-    }
-    if !(omega.is_finite() && omega.abs() <= limits.omega_max * slack) {
-        return Err(PlanError::invalid(
-            &format!("{field}.omega"),
-            format!("{omega} exceeds limits.omega_max ({})", limits.omega_max),
-        ));
-    }
-    if !(duration.is_finite() && duration >= 0.0) {
-        return Err(PlanError::invalid(
-            &format!("{field}.duration"),
-            format!("{duration} must be >= 0 seconds"),
-        ));
-    }
-    Ok(Leg::Drive { v, omega, duration })
-}
-
-fn check_limits(limits: &Limits) -> Result<(), PlanError> {
-    check_positive("limits.v_max", limits.v_max)?;
-    check_positive("limits.omega_max", limits.omega_max)?;
-    check_positive("limits.goal_tolerance", limits.goal_tolerance)
-}
-
-fn check_positive(field: &str, value: Real) -> Result<(), PlanError> {
-    if value.is_finite() && value > 0.0 {
-        Ok(())
-    } else {
-        Err(PlanError::invalid(
-            field,
-            format!("{value} must be positive"),
-        ))
-    }
-}
-
-fn check_laps(laps: u32) -> Result<(), PlanError> {
-    if laps == 0 {
-        Err(PlanError::invalid("plan.laps", "must be >= 1"))
-    } else {
-        Ok(())
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -451,7 +375,9 @@ mod tests {
         use super::super::*;
 
         pub fn compile(plan: &Plan, start: Pose2, limits: &Limits) -> Result<Vec<Leg>, PlanError> {
-            check_limits(limits)?;
+            if let Some(v) = plan.violations(limits).first() {
+                return Err(PlanError::from_violation(v));
+            }
             match plan {
                 Plan::Square {
                     side,
@@ -459,78 +385,43 @@ mod tests {
                     corners,
                     counter_clockwise,
                 } => {
-                    check_positive("plan.side", *side)?;
-                    check_laps(*laps)?;
                     let vertices = polygon(start, *side, FRAC_PI_2, 4, *laps, *counter_clockwise);
                     match corners {
                         CornerStyle::RotateInPlace => Ok(stop_at_every_vertex(&vertices)),
-                        CornerStyle::Round { radius } => {
-                            check_positive("plan.corners.radius", *radius)?;
-                            if *radius > 0.5 * side {
-                                return Err(PlanError::invalid(
-                                    "plan.corners.radius",
-                                    format!(
-                                        "{radius} must not exceed half the side ({})",
-                                        0.5 * side
-                                    ),
-                                ));
-                            }
-                            Ok(rounded(&vertices, *radius, limits))
-                        }
+                        CornerStyle::Round { radius } => Ok(rounded(&vertices, *radius, limits)),
                     }
                 }
                 Plan::Octagon {
                     side,
                     laps,
                     counter_clockwise,
-                } => {
-                    check_positive("plan.side", *side)?;
-                    check_laps(*laps)?;
-                    Ok(stop_at_every_vertex(&polygon(
-                        start,
-                        *side,
-                        FRAC_PI_4,
-                        8,
-                        *laps,
-                        *counter_clockwise,
-                    )))
-                }
-                Plan::Circle { v, omega, duration } => Ok(vec![drive(
-                    &Segment {
-                        v: *v,
-                        omega: *omega,
-                        duration: *duration,
-                    },
-                    "plan",
-                    limits,
-                )?]),
+                } => Ok(stop_at_every_vertex(&polygon(
+                    start,
+                    *side,
+                    FRAC_PI_4,
+                    8,
+                    *laps,
+                    *counter_clockwise,
+                ))),
+                Plan::Circle { v, omega, duration } => Ok(vec![Leg::Drive {
+                    v: *v,
+                    omega: *omega,
+                    duration: *duration,
+                }]),
                 Plan::Waypoints { points, laps } => {
-                    check_laps(*laps)?;
-                    if points.is_empty() {
-                        return Err(PlanError::invalid(
-                            "plan.points",
-                            "needs at least one point",
-                        ));
-                    }
-                    if let Some(i) = points
-                        .iter()
-                        .position(|p| !(p[0].is_finite() && p[1].is_finite()))
-                    {
-                        return Err(PlanError::invalid(
-                            &format!("plan.points[{i}]"),
-                            "must be finite",
-                        ));
-                    }
                     let route: Vec<[Real; 2]> = std::iter::once(start.position())
                         .chain((0..*laps).flat_map(|_| points.iter().copied()))
                         .collect();
                     Ok(waypoint_legs(&route, start.theta))
                 }
-                Plan::Schedule { segments } => segments
+                Plan::Schedule { segments } => Ok(segments
                     .iter()
-                    .enumerate()
-                    .map(|(i, s)| drive(s, &format!("plan.segments[{i}]"), limits))
-                    .collect(),
+                    .map(|g| Leg::Drive {
+                        v: g.v,
+                        omega: g.omega,
+                        duration: g.duration,
+                    })
+                    .collect()),
             }
         }
 

@@ -12,6 +12,7 @@ mod legs;
 pub use controller::Controller;
 
 use crate::Real;
+use crate::config::Rule;
 
 /// The most points a waypoint plan may list (each is a leg per lap; far beyond any hand-written route).
 pub const MAX_WAYPOINTS: usize = 100_000;
@@ -100,7 +101,146 @@ impl Plan {
     }
 }
 
+/// One broken plan rule: the field (as the simulator spells it: `plan.segments[2].omega`, `limits.v_max`), the value
+/// found, the rule, and the field a bound of the rule comes from (`limits.v_max` for a speed).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanViolation {
+    pub field: String,
+    pub value: Real,
+    pub rule: Rule,
+    pub bound_from: Option<&'static str>,
+}
+
+impl Plan {
+    /// Every broken field rule of the plan and the limits, in field order: the one statement of the plan's rules
+    /// (the controller refuses a plan with the first; a front end reports them all at its own keys). The count
+    /// limits ([`MAX_WAYPOINTS`], [`MAX_SEGMENTS`]) and reachability inside the arena are checked apart.
+    pub fn violations(&self, limits: &Limits) -> Vec<PlanViolation> {
+        let mut out = Vec::new();
+        let mut check =
+            |field: String, value: Real, rule: Rule, bound_from: Option<&'static str>| {
+                if !rule.holds(value) {
+                    out.push(PlanViolation {
+                        field,
+                        value,
+                        rule,
+                        bound_from,
+                    });
+                }
+            };
+        check("limits.v_max".into(), limits.v_max, Rule::Positive, None);
+        check(
+            "limits.omega_max".into(),
+            limits.omega_max,
+            Rule::Positive,
+            None,
+        );
+        check(
+            "limits.goal_tolerance".into(),
+            limits.goal_tolerance,
+            Rule::Positive,
+            None,
+        );
+        let laps = |laps: u32| Real::from(laps);
+        let drive =
+            |prefix: &str,
+             g: &Segment,
+             check: &mut dyn FnMut(String, Real, Rule, Option<&'static str>)| {
+                check(
+                    format!("{prefix}v"),
+                    g.v,
+                    Rule::MagnitudeAtMost(limits.v_max),
+                    Some("limits.v_max"),
+                );
+                check(
+                    format!("{prefix}omega"),
+                    g.omega,
+                    Rule::MagnitudeAtMost(limits.omega_max),
+                    Some("limits.omega_max"),
+                );
+                check(
+                    format!("{prefix}duration"),
+                    g.duration,
+                    Rule::NonNegative,
+                    None,
+                );
+            };
+        match self {
+            Plan::Square {
+                side,
+                laps: n,
+                corners,
+                ..
+            } => {
+                check("plan.side".into(), *side, Rule::Positive, None);
+                check("plan.laps".into(), laps(*n), Rule::AtLeast(1.0), None);
+                if let CornerStyle::Round { radius } = corners {
+                    let half = if side.is_finite() && *side > 0.0 {
+                        0.5 * side
+                    } else {
+                        Real::INFINITY
+                    };
+                    check(
+                        "plan.corners.radius".into(),
+                        *radius,
+                        Rule::PositiveUpTo(half),
+                        Some("plan.side"),
+                    );
+                }
+            }
+            Plan::Octagon { side, laps: n, .. } => {
+                check("plan.side".into(), *side, Rule::Positive, None);
+                check("plan.laps".into(), laps(*n), Rule::AtLeast(1.0), None);
+            }
+            Plan::Circle { v, omega, duration } => drive(
+                "plan.",
+                &Segment {
+                    v: *v,
+                    omega: *omega,
+                    duration: *duration,
+                },
+                &mut check,
+            ),
+            Plan::Waypoints { points, laps: n } => {
+                check("plan.laps".into(), laps(*n), Rule::AtLeast(1.0), None);
+                check(
+                    "plan.points".into(),
+                    points.len() as Real,
+                    Rule::AtLeast(1.0),
+                    None,
+                );
+                for (i, p) in points.iter().enumerate() {
+                    for (k, v) in p.iter().enumerate() {
+                        check(format!("plan.points[{i}][{k}]"), *v, Rule::Finite, None);
+                    }
+                }
+            }
+            Plan::Schedule { segments } => {
+                check(
+                    "plan.segments".into(),
+                    segments.len() as Real,
+                    Rule::AtLeast(1.0),
+                    None,
+                );
+                for (i, g) in segments.iter().enumerate() {
+                    drive(&format!("plan.segments[{i}]."), g, &mut check);
+                }
+            }
+        }
+        out
+    }
+}
+
 impl PlanError {
+    /// The error for a broken rule, as the controller reports it: `field: value rule`.
+    pub fn from_violation(v: &PlanViolation) -> Self {
+        let bound = v.bound_from.map(|b| format!(" ({b})")).unwrap_or_default();
+        PlanError::invalid(
+            &v.field,
+            format!("{} {}{bound}", v.value, v.rule.describe(1.0)),
+        )
+    }
+
     fn invalid(field: &str, reason: impl Into<String>) -> Self {
         PlanError::Invalid {
             field: field.into(),

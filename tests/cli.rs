@@ -187,7 +187,10 @@ fn every_builtin_runs_and_writes_a_complete_summary() {
             "heading_rmse_rad",
             "landmark_rmse_m",
             "final_pose_nees",
-            "mean_nis",
+            "mean_pose_nees",
+            "median_pose_nees",
+            "mean_nis_per_observation",
+            "median_nis_per_observation",
         ] {
             assert_finite(&s, key);
         }
@@ -530,4 +533,107 @@ fn a_seed_beyond_two_to_the_63_is_refused_at_the_flag() {
             "9223372036854775807",
         ],
     ));
+}
+
+#[test]
+fn connect_takes_its_url_after_an_equals_sign_and_fails_at_once_without_a_viewer() {
+    let dir = tmp();
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let url = format!("--connect=rerun+http://127.0.0.1:{port}/proxy");
+    let out = dir.path().join("out");
+    let started = std::time::Instant::now();
+    // Before: `--connect square` took `square` as the URL; with --out the run hung silently.
+    let o = ekfslam(
+        dir.path(),
+        &["run", &url, "square", "--steps", "20", "--out", out.to_str().unwrap()],
+    );
+    assert!(started.elapsed() < std::time::Duration::from_secs(20));
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert_eq!(e.lines().count(), 1, "one line: {e}");
+    assert!(e.contains("no Rerun viewer is listening at") && e.contains(&port.to_string()), "{e}");
+    // A bare --connect before the scenario does not swallow it either.
+    let o = ekfslam(dir.path(), &["run", "--connect", "square", "--steps", "5"]);
+    assert!(!stderr(&o).contains("required"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_folder_named_like_a_builtin_does_not_shadow_it_and_a_typo_gets_a_suggestion() {
+    let dir = tmp();
+    std::fs::create_dir(dir.path().join("square")).unwrap();
+    let out = dir.path().join("mc");
+    ok(&ekfslam(
+        dir.path(),
+        &["mc", "square", "--runs", "2", "--steps", "5", "--no-record", "--out", out.to_str().unwrap()],
+    ));
+    // `./square` names the folder: an error about reading it, not the built-in.
+    let o = ekfslam(dir.path(), &["run", "./square", "--steps", "5", "--no-record"]);
+    assert_eq!(o.status.code(), Some(2));
+    let o = ekfslam(dir.path(), &["run", "sqare", "--no-record"]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("did you mean `square`?") && e.contains("octagon"), "{e}");
+}
+
+#[test]
+fn help_lists_each_commands_own_files_and_report_writes_the_page() {
+    let dir = tmp();
+    let mc = ok(&ekfslam(dir.path(), &["mc", "--help"]));
+    for f in ["mc_summary.json", "mc_steps.csv", "mc_runs.csv", "mc_timing.json", "<name>-mc.rrd"] {
+        assert!(mc.contains(f), "mc --help lacks {f}:\n{mc}");
+    }
+    assert!(!mc.contains("steps.csv, landmarks.csv"), "{mc}");
+    let run = ok(&ekfslam(dir.path(), &["run", "--help"]));
+    for f in ["summary.json", "steps.csv", "estimate.tum", "truth.tum", "<name>.rrd"] {
+        assert!(run.contains(f), "run --help lacks {f}:\n{run}");
+    }
+    assert!(!run.contains("mc_summary"), "{run}");
+    // --report needs --out, and writes report.html there.
+    let o = ekfslam(dir.path(), &["run", "square", "--report", "--no-record"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let out = dir.path().join("r");
+    ok(&ekfslam(
+        dir.path(),
+        &["run", "square", "--steps", "30", "--no-record", "--report", "--out", out.to_str().unwrap()],
+    ));
+    assert!(out.join("report.html").exists());
+    // Progress is drawn only on a terminal: a captured stderr stays empty.
+    let o = ekfslam(dir.path(), &["run", "square", "--steps", "300", "--no-record"]);
+    assert_eq!(stderr(&o), "", "no progress on a pipe");
+}
+
+#[test]
+fn tum_files_hold_the_truth_and_the_estimate_with_rounded_times() {
+    let dir = tmp();
+    let out = dir.path().join("out");
+    ok(&ekfslam(
+        dir.path(),
+        &["run", "square", "--steps", "40", "--no-record", "--out", out.to_str().unwrap()],
+    ));
+    for (file, x, y, th) in [
+        ("estimate.tum", "est_x", "est_y", "est_theta"),
+        ("truth.tum", "true_x", "true_y", "true_theta"),
+    ] {
+        let text = std::fs::read_to_string(out.join(file)).unwrap();
+        let mut csv = csv::Reader::from_path(out.join("steps.csv")).unwrap();
+        let h = csv.headers().unwrap().clone();
+        let col = |n: &str| h.iter().position(|c| c == n).unwrap();
+        let (ct, cx, cy, cth) = (col("time"), col(x), col(y), col(th));
+        let records: Vec<csv::StringRecord> = csv.records().map(Result::unwrap).collect();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines.len(), records.len(), "{file}: one pose per step");
+        for (l, r) in lines.iter().zip(&records) {
+            let f: Vec<&str> = l.split(' ').collect();
+            assert_eq!(f.len(), 8, "{l}");
+            assert_eq!((f[0], f[1], f[2], f[3]), (&r[ct], &r[cx], &r[cy], "0"), "{file}: {l}");
+            let theta: f64 = r[cth].parse().unwrap();
+            let (qz, qw): (f64, f64) = (f[6].parse().unwrap(), f[7].parse().unwrap());
+            assert!(((2.0 * qw * qz).atan2(1.0 - 2.0 * qz * qz) - theta).abs() < 1e-12);
+            assert!(!f[0].contains("0000000"), "time printed rounded: {}", f[0]);
+        }
+    }
 }

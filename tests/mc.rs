@@ -207,7 +207,12 @@ fn results_are_byte_identical_for_any_thread_count() {
             ],
         ));
     }
-    for f in ["mc_summary.json", "mc_steps.csv", "scenario.toml"] {
+    for f in [
+        "mc_summary.json",
+        "mc_steps.csv",
+        "mc_runs.csv",
+        "scenario.toml",
+    ] {
         let a = std::fs::read(dir.path().join("t1").join(f)).unwrap();
         for t in ["t3", "t7"] {
             let b = std::fs::read(dir.path().join(t).join(f)).unwrap();
@@ -260,24 +265,39 @@ fn mc_summary_has_the_documented_fields_and_every_run_repeats_with_its_seed() {
     for key in [
         "runs",
         "confidence",
-        "seeds",
+        "base_seed",
         "dof",
         "bounds",
         "anees_pose",
-        "anees_landmarks",
-        "mean_nis",
+        "anees_pose_median",
+        "anees_position",
+        "anees_map_per_dof",
+        "anees_map_median_per_dof",
+        "mean_nis_per_dof",
+        "median_nis_per_dof",
         "fraction_in_bounds",
         "verdict",
+        "quantiles",
         "version",
     ] {
         assert!(!s[key].is_null(), "{key} missing in {s:#}");
     }
     assert_eq!(s["dof"], 3);
-    for seed in s["seeds"].as_array().unwrap() {
-        assert!(
-            seed.as_u64().unwrap() <= i64::MAX as u64,
-            "a run seed must be usable as --seed: {seed}"
-        );
+    assert_eq!(s["quantiles"], "exact");
+    // mc_runs.csv: one row per run in index order, each seed usable as --seed.
+    let runs = rows(&out.join("mc_runs.csv"));
+    assert_eq!(runs.len(), 3);
+    for (i, r) in runs.iter().enumerate() {
+        assert_eq!(r["run"], i.to_string());
+        let seed: u64 = r["seed"].parse().unwrap();
+        assert!(seed <= i64::MAX as u64, "a run seed must be usable as --seed: {seed}");
+        assert!(r["pose_nees_per_dof"].parse::<f64>().unwrap() > 0.0);
+    }
+    // The spread columns the report draws are there and bracket the median.
+    let steps = rows(&out.join("mc_steps.csv"));
+    for r in &steps {
+        let q = |c: &str| r[c].parse::<f64>().unwrap();
+        assert!(q("pose_p05") <= q("pose_median") && q("pose_median") <= q("pose_p95"));
     }
     let (lo, hi) = average_bounds(9.0, 3, 0.95);
     assert_eq!(s["bounds"][0].as_f64().unwrap(), lo);
@@ -305,10 +325,7 @@ fn mc_summary_has_the_documented_fields_and_every_run_repeats_with_its_seed() {
             one.to_str().unwrap(),
         ],
     ));
-    let seed = json(&one.join("mc_summary.json"))["seeds"][0]
-        .as_u64()
-        .unwrap()
-        .to_string();
+    let seed = rows(&one.join("mc_runs.csv"))[0]["seed"].clone();
     let single = dir.path().join("single");
     ok(&ekfslam(
         dir.path(),
@@ -358,5 +375,60 @@ fn bounds_match_the_tabulated_values() {
     assert!(
         (l - 1.48).abs() < 0.006 && (h - 2.59).abs() < 0.006,
         "NIS M=50: [{l}, {h}]"
+    );
+}
+
+/// The rows of a CSV file as column → cell maps.
+fn rows(path: &std::path::Path) -> Vec<std::collections::BTreeMap<String, String>> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    let headers = r.headers().unwrap().clone();
+    r.records()
+        .map(|rec| {
+            headers
+                .iter()
+                .zip(rec.unwrap().iter())
+                .map(|(h, v)| (h.to_string(), v.to_string()))
+                .collect()
+        })
+        .collect()
+}
+
+#[test]
+fn a_study_of_two_blocks_is_thread_independent_and_each_row_repeats_with_its_seed() {
+    // 70 runs: two blocks of the reduction (64 + 6), at 1 and 3 threads, give the same bytes; every run's row is
+    // that of `ekfslam run --seed`.
+    let dir = tmp();
+    for t in ["1", "3"] {
+        let out = dir.path().join(format!("t{t}"));
+        ok(&ekfslam(
+            dir.path(),
+            &[
+                "mc", "square", "--runs", "70", "--steps", "5", "--threads", t, "--out",
+                out.to_str().unwrap(), "--no-record",
+            ],
+        ));
+    }
+    for f in ["mc_summary.json", "mc_steps.csv", "mc_runs.csv"] {
+        let a = std::fs::read(dir.path().join("t1").join(f)).unwrap();
+        let b = std::fs::read(dir.path().join("t3").join(f)).unwrap();
+        assert_eq!(a, b, "{f} differs between --threads 1 and 3");
+    }
+    let runs = rows(&dir.path().join("t1/mc_runs.csv"));
+    assert_eq!(runs.len(), 70);
+    let last = &runs[69];
+    let single = dir.path().join("single");
+    ok(&ekfslam(
+        dir.path(),
+        &[
+            "run", "square", "--steps", "5", "--seed", &last["seed"], "--no-record", "--out",
+            single.to_str().unwrap(),
+        ],
+    ));
+    let s = json(&single.join("summary.json"));
+    assert_eq!(
+        last["position_rmse_m"].parse::<f64>().unwrap(),
+        s["pose_rmse_m"].as_f64().unwrap(),
+        "run 69 of the study is `ekfslam run --seed {}`",
+        last["seed"]
     );
 }

@@ -1,6 +1,5 @@
 //! `ekfslam`: argument parsing, printing and exit codes. The work lives in `ekfslam-harness`.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -92,7 +91,13 @@ struct CalibrateArgs {
 #[derive(Args)]
 struct McArgs {
     #[command(flatten)]
-    scenario: ScenarioArgs,
+    select: ScenarioSelect,
+    /// Write results into this folder: mc_summary.json, mc_steps.csv, mc_runs.csv (one row per run, with its
+    /// seed for `ekfslam run --seed`), scenario.toml, mc_timing.json and <name>-mc.rrd.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    report: ReportArgs,
     /// Number of independent runs M (seeds derived from the base seed and the run index).
     #[arg(long, default_value_t = 50)]
     runs: usize,
@@ -128,15 +133,22 @@ struct ExportArgs {
     out: PathBuf,
 }
 
+/// `--report`, shared by the commands whose folder `ekfslam report` reads (run, mc; compare next).
 #[derive(Args)]
-struct ScenarioArgs {
-    #[command(flatten)]
-    select: ScenarioSelect,
-    /// Write results into this folder: for `run` summary.json, steps.csv, landmarks.csv, scenario.toml,
-    /// timing.json and <name>.rrd; for `mc` mc_summary.json, mc_steps.csv, scenario.toml, mc_timing.json and
-    /// <name>-mc.rrd.
-    #[arg(long, value_name = "DIR")]
-    out: Option<PathBuf>,
+struct ReportArgs {
+    /// Also write the static report (report.html and figures) into the --out folder, as `ekfslam report DIR` does.
+    #[arg(long = "report", requires = "out")]
+    write: bool,
+}
+
+impl ReportArgs {
+    /// Writes the report of `out` when asked.
+    fn write_into(&self, out: Option<&std::path::Path>) -> anyhow::Result<()> {
+        match out {
+            Some(dir) if self.write => write_report(dir),
+            _ => Ok(()),
+        }
+    }
 }
 
 #[derive(Args)]
@@ -144,10 +156,12 @@ struct ViewerArgs {
     /// Start a Rerun viewer and stream to it live (needs `rerun` on PATH: `pip install rerun-sdk==0.36.3`).
     #[arg(long, conflicts_with_all = ["connect", "save", "no_record"])]
     spawn: bool,
-    /// Stream to a running Rerun viewer (default URL: the local viewer).
-    #[arg(long, value_name = "URL", num_args = 0..=1, default_missing_value = "", conflicts_with_all = ["save", "no_record"])]
+    /// Stream to a running Rerun viewer: `--connect` for the local one (rerun+http://127.0.0.1:9876/proxy), or
+    /// `--connect=URL`. Fails at once when no viewer listens there.
+    #[arg(long, value_name = "URL", num_args = 0..=1, require_equals = true, default_missing_value = "", conflicts_with_all = ["save", "no_record"])]
     connect: Option<String>,
-    /// Write the recording to this .rrd file (default: <scenario name>.rrd beside the results).
+    /// Write the recording to this .rrd file (default: <name>.rrd for run, <name>-mc.rrd for mc, beside the
+    /// results).
     #[arg(long, value_name = "FILE.rrd", conflicts_with = "no_record")]
     save: Option<PathBuf>,
     /// Do not record.
@@ -170,7 +184,13 @@ impl ViewerArgs {
 #[derive(Args)]
 struct RunArgs {
     #[command(flatten)]
-    scenario: ScenarioArgs,
+    select: ScenarioSelect,
+    /// Write results into this folder: summary.json, steps.csv, landmarks.csv, estimate.tum and truth.tum (TUM
+    /// trajectories for evo), scenario.toml, timing.json and <name>.rrd.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    report: ReportArgs,
     #[command(flatten)]
     viewer: ViewerArgs,
 }
@@ -232,23 +252,25 @@ fn calibrate(args: CalibrateArgs) -> anyhow::Result<()> {
 }
 
 fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
-    let s = args.scenario;
+    let s = args.select;
     let req = mc::McRequest {
-        scenario: s.select.scenario,
+        scenario: s.scenario,
         runs: args.runs,
         threads: args.threads,
-        seed: s.select.seed,
+        seed: s.seed,
         confidence: args.confidence,
-        steps: s.select.steps,
-        sets: s.select.sets,
-        out: s.out,
+        steps: s.steps,
+        sets: s.sets,
+        out: args.out,
         sink: args.viewer.sink(),
         no_record: args.viewer.no_record,
-        progress: std::io::stdout().is_terminal(),
+        // Drawn on stderr only when stderr is a terminal.
+        progress: true,
     };
     let outcome = mc::run(&req)?;
     outln!("{}", mc::format_summary(&outcome.summary, &outcome.timing));
     print_outputs(&outcome.files, outcome.rrd.as_deref());
+    args.report.write_into(req.out.as_deref())?;
     let consistent = outcome.summary.verdict == mc::Verdict::Consistent;
     Ok(if args.check && !consistent {
         ExitCode::from(1)
@@ -324,32 +346,28 @@ fn validate(files: &[PathBuf]) -> ExitCode {
 }
 
 fn run(args: RunArgs) -> anyhow::Result<()> {
-    let s = args.scenario;
+    let s = args.select;
     let req = app::RunRequest {
-        scenario: s.select.scenario,
-        seed: s.select.seed,
-        steps: s.select.steps,
-        sets: s.select.sets,
-        out: s.out,
+        scenario: s.scenario,
+        seed: s.seed,
+        steps: s.steps,
+        sets: s.sets,
+        out: args.out,
         sink: args.viewer.sink(),
         no_record: args.viewer.no_record,
+        progress: true,
     };
-    let interactive = std::io::stderr().is_terminal();
-    let progress = |k: u64| {
-        if k.is_multiple_of(100) {
-            eprint!("\rstep {k}");
-        }
-    };
-    let outcome = app::run(&req, if interactive { Some(&progress) } else { None })?;
-    if interactive {
-        eprint!("\r");
-    }
+    let outcome = app::run(&req)?;
     outln!("{}", app::format_summary(&outcome.summary, &outcome.timing));
     if !outcome.summary.totals.landmark_report.is_empty() {
         outln!("per landmark:\n{}", app::format_landmarks(&outcome.summary));
     }
     print_outputs(&outcome.files, outcome.rrd.as_deref());
-    Ok(())
+    // The results are complete and printed; a recording that failed at the end is the one error left.
+    if let Some(e) = outcome.recording_error {
+        return Err(anyhow::anyhow!("the recording failed: {e}"));
+    }
+    args.report.write_into(req.out.as_deref())
 }
 
 fn print_outputs(files: &[PathBuf], rrd: Option<&std::path::Path>) {

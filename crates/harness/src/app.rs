@@ -44,17 +44,46 @@ pub enum AppError {
     Calibrate(#[from] crate::calibrate::CalibrateError),
 }
 
-/// Reads a scenario from a file, or a built-in one by name when no such file exists.
+/// Reads a scenario: a bare name (no folder, no extension) is a built-in when there is one of that name, even if
+/// a file or folder of that name is in the current folder (`./square` reads that file instead); anything else is
+/// a file. A bare name that is neither gets the list of built-ins and the nearest name.
 pub fn scenario_source(arg: &Path) -> Result<ScenarioText, ScenarioError> {
-    let builtin = arg.to_str().and_then(builtins::scenario);
-    if let (false, Some(text)) = (arg.exists(), builtin) {
-        return Ok(ScenarioText {
-            name: format!("{} (built-in)", arg.display()),
-            base: Base::Builtin,
-            text: text.to_string(),
-        });
+    let bare = arg
+        .to_str()
+        .filter(|s| !s.is_empty() && !s.contains(['/', '\\', '.']));
+    if let Some(name) = bare {
+        if let Some(text) = builtins::scenario(name) {
+            return Ok(ScenarioText {
+                name: format!("{name} (built-in)"),
+                base: Base::Builtin,
+                text: text.to_string(),
+            });
+        }
+        if !arg.exists() {
+            return Err(unknown_scenario(name));
+        }
     }
     ScenarioText::read(arg)
+}
+
+/// The error for a bare name that is neither a built-in nor a file: the built-ins, and the nearest one when it is
+/// a plausible typo (normalised Damerau–Levenshtein similarity ≥ 0.6).
+fn unknown_scenario(name: &str) -> ScenarioError {
+    let names: Vec<&str> = builtins::SCENARIOS.iter().map(|(n, _)| *n).collect();
+    let nearest = names
+        .iter()
+        .map(|n| (strsim::normalized_damerau_levenshtein(name, n), *n))
+        .filter(|(score, _)| *score >= 0.6)
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    let hint = nearest.map_or(String::new(), |(_, n)| format!("did you mean `{n}`? "));
+    ScenarioError::one(
+        name.to_string(),
+        format!(
+            "no such built-in scenario or file: {hint}built-ins: {} (`ekfslam list`); a path such as `./{name}` or \
+             `{name}.toml` names a file",
+            names.join(", ")
+        ),
+    )
 }
 
 /// Loads and validates a scenario with `--seed`, `--steps` and `--set` applied (in that order).
@@ -166,6 +195,8 @@ pub struct RunRequest {
     pub sink: Option<rec::Sink>,
     /// Do not record at all (`--no-record`).
     pub no_record: bool,
+    /// Show a progress bar (total and ETA) on stderr when it is a terminal.
+    pub progress: bool,
 }
 
 /// What `ekfslam run` produced.
@@ -174,10 +205,13 @@ pub struct RunOutcome {
     pub timing: TimingReport,
     pub rrd: Option<PathBuf>,
     pub files: Vec<PathBuf>,
+    /// The recording failed after the run (a viewer that went away): the results are complete and written, the
+    /// caller reports this after the summary.
+    pub recording_error: Option<rec::RecorderError>,
 }
 
 /// Runs one scenario: validation first (nothing is written for a bad scenario), then the run, then the files.
-pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcome, AppError> {
+pub fn run(req: &RunRequest) -> Result<RunOutcome, AppError> {
     let cfg = load_config(&req.scenario, req.seed, req.steps, &req.sets)?;
     let mut source = make_source(&cfg, cfg.seed).map_err(|e| setup_error(&req.scenario, e))?;
     let default = Some(PathBuf::from(format!("{}.rrd", cfg.name)));
@@ -200,15 +234,18 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
         }
         None => None,
     };
+    let bar = step_bar(cfg.steps, req.progress);
+    let tick = |k: u64| bar.set_position(k);
     let result = runner::run(
         &cfg,
         source.as_mut(),
         RunOptions {
             max_steps: cfg.steps,
             recorder: recorder.as_mut(),
-            progress,
+            progress: Some(&tick),
         },
     )?;
+    bar.finish_and_clear();
     let summary = Summary {
         scenario: cfg.name.clone(),
         seed: cfg.seed,
@@ -221,14 +258,17 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
     // A file recording is written at `finish` (buffered columns): its cost belongs to the recording time.
     let recording = recorder.is_some();
     let mut run_timing = result.timing;
-    let rrd = match recorder {
+    let (rrd, recording_error) = match recorder {
         Some(r) => {
             let t = std::time::Instant::now();
-            let rrd = r.finish()?;
+            let finished = r.finish();
             run_timing.recording += t.elapsed();
-            rrd
+            match finished {
+                Ok(rrd) => (rrd, None),
+                Err(e) => (None, Some(e)),
+            }
         }
-        None => None,
+        None => (None, None),
     };
     let timing = TimingReport::new(&run_timing, recording);
     let files = match files {
@@ -236,6 +276,10 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
             f.text("scenario.toml", &cfg.scenario_toml)?;
             f.csv("steps.csv", &result.metrics.rows)?;
             f.csv("landmarks.csv", &result.metrics.totals.landmark_report)?;
+            f.text("estimate.tum", &crate::tum::estimate(&result.metrics.rows))?;
+            if let Some(truth) = crate::tum::truth(&result.metrics.rows) {
+                f.text("truth.tum", &truth)?;
+            }
             f.json("summary.json", &summary)?;
             f.json("timing.json", &timing)?;
             f.into_paths()
@@ -247,7 +291,30 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
         timing,
         rrd,
         files,
+        recording_error,
     })
+}
+
+/// A bar of `steps` steps with the rate and ETA, drawn on stderr only when it is a terminal (indicatif's rule).
+fn step_bar(steps: u64, show: bool) -> indicatif::ProgressBar {
+    if !show {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(steps);
+    let style = indicatif::ProgressStyle::with_template(
+        "{bar:40} step {pos}/{len}  {rate}  ETA {eta}",
+    )
+    .map(|s| {
+        s.with_key(
+            "rate",
+            |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.0} steps/s", state.per_sec());
+            },
+        )
+    })
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar
 }
 
 /// Where a recording goes: the sink asked for; else `default_file` inside `--out` (or as it is without `--out`,
@@ -301,8 +368,22 @@ pub fn format_summary(s: &Summary, t: &TimingReport) -> String {
     line("ATE, SE(2)-aligned", f(fr.ate_aligned_m, " m"));
     line("landmarks mapped", t_.landmarks_mapped.to_string());
     line("final pose NEES (3 dof)", f(t_.final_pose_nees, ""));
-    line("mean pose NEES", f(t_.mean_pose_nees, ""));
-    line("mean NIS (2 dof)", f(t_.mean_nis, ""));
+    line(
+        "pose NEES (3 dof)",
+        format!(
+            "mean {}, median {}",
+            f(t_.mean_pose_nees, ""),
+            f(t_.median_pose_nees, "")
+        ),
+    );
+    line(
+        "NIS per observation (2 dof)",
+        format!(
+            "mean {}, median {}",
+            f(t_.mean_nis_per_observation, ""),
+            f(t_.median_nis_per_observation, "")
+        ),
+    );
     line("observations used", t_.observations_used.to_string());
     line(
         "observations rejected",
@@ -393,7 +474,7 @@ pub fn format_landmarks(s: &Summary) -> String {
             o(r.error_m, 3),
             o(r.nees, 2),
             r.observations,
-            o(r.mean_nis, 2)
+            o(r.mean_nis_per_observation, 2)
         ));
     }
     out
@@ -429,7 +510,32 @@ mod tests {
     }
 
     #[test]
-    fn a_builtin_name_loads_the_embedded_scenario_unless_a_file_of_that_name_exists() {
+    fn a_bare_builtin_name_wins_over_a_folder_of_that_name_and_a_path_reads_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let folder = dir.path().join("square");
+        std::fs::create_dir(&folder).unwrap();
+        // A bare name is the built-in whatever the current folder holds; a path is a file (here a folder: an error).
+        assert_eq!(
+            scenario_source(Path::new("square")).unwrap().base,
+            Base::Builtin
+        );
+        assert!(scenario_source(&folder).is_err());
+        let file = dir.path().join("mine.toml");
+        std::fs::write(&file, "name = \"x\"").unwrap();
+        assert!(matches!(scenario_source(&file).unwrap().base, Base::Dir(_)));
+    }
+
+    #[test]
+    fn a_typo_gets_the_builtins_and_the_nearest_name() {
+        let e = scenario_source(Path::new("sqare")).unwrap_err().to_string();
+        assert!(e.contains("did you mean `square`?"), "{e}");
+        assert!(e.contains("loop_closure") && e.contains("freiburg"), "{e}");
+        let e = scenario_source(Path::new("zzzzzzzz")).unwrap_err().to_string();
+        assert!(!e.contains("did you mean"), "{e}");
+    }
+
+    #[test]
+    fn a_builtin_name_loads_the_embedded_scenario() {
         let s = scenario_source(Path::new("freiburg")).unwrap();
         assert_eq!(s.base, Base::Builtin);
         assert_eq!(s.name, "freiburg (built-in)");

@@ -27,7 +27,9 @@ pub struct LandmarkRow {
     pub nees: Option<f64>,
     /// Re-observations used to correct the state (the first sighting only initialises).
     pub observations: usize,
-    pub mean_nis: Option<f64>,
+    /// Mean and median NIS of those re-observations, per observation (2 dof: 2 expected when consistent).
+    pub mean_nis_per_observation: Option<f64>,
+    pub median_nis_per_observation: Option<f64>,
 }
 
 /// The map and trajectory scored in any frame, and the label check.

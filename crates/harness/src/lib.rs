@@ -14,6 +14,7 @@ pub mod output;
 pub mod runner;
 pub mod scenario;
 pub mod source;
+pub mod tum;
 
 pub use ekfslam_datasets as datasets;
 pub use ekfslam_ekf as ekf;

@@ -7,6 +7,12 @@
 //! an average of per-landmark values (they are correlated), and the NIS of a run at a step is the stacked NIS of its
 //! re-observations (2k dof). Steps are correlated in time, so a run is judged by the share of steps inside the
 //! bounds, not by a χ² test on a time average.
+//!
+//! Memory does not grow with the number of runs: runs are carried out in blocks of [`RUN_BLOCK`] (in parallel
+//! within a block), each block is reduced into the per-step accumulators ([`steps::StepAccumulator`]) and the
+//! study's totals in run-index order, and its rows of `mc_runs.csv` are written before the next block starts. What
+//! stays per run is four numbers (its time averages, the sample of the verdict's test). Seeds are derived from the
+//! run index when a run starts.
 
 use std::path::PathBuf;
 use std::time::Instant;
@@ -18,11 +24,22 @@ use serde::Serialize;
 
 use crate::app::{self, AppError, VERSION};
 use crate::lower::RunConfig;
-use crate::metrics::{StepRow, mean, rms};
+use crate::metrics::{StepRow, mean};
 use crate::output::ResultFiles;
 use crate::runner::{self, RunOptions};
 use crate::scenario::Override;
 use crate::source::make_source;
+
+mod steps;
+pub use steps::{EXACT_QUANTILE_BUDGET, QuantileMode, SKETCH_RELATIVE_ACCURACY, StepTable};
+
+/// Runs carried out (in parallel) and reduced together: the memory of a study is that of this many runs at most.
+/// A constant, not the thread count, so that the reduction order does not depend on the machine.
+pub const RUN_BLOCK: usize = 64;
+/// Runs drawn faintly behind the means in the recording.
+const FAINT_RUNS: usize = 5;
+/// Seeds of bumped runs listed in `mc_summary.json` (all of them are in `mc_runs.csv`).
+pub const BUMPED_SEEDS_LISTED: usize = 100;
 
 /// A study that cannot be carried out as asked.
 #[derive(Debug, thiserror::Error)]
@@ -107,6 +124,13 @@ impl Statistic {
         }
     }
     pub const ALL: [Statistic; 4] = [Self::PoseNees, Self::PositionNees, Self::MapNees, Self::Nis];
+    fn index(self) -> usize {
+        self as usize
+    }
+    /// Whether the dof differ between runs and steps (the map grows, re-observations vary): shown per dof.
+    fn per_dof(self) -> bool {
+        matches!(self, Self::MapNees | Self::Nis)
+    }
     pub fn name(self) -> &'static str {
         match self {
             Self::PoseNees => "pose_nees",
@@ -139,6 +163,8 @@ pub struct StepStat {
     pub dof: usize,
     pub lo: Option<f64>,
     pub hi: Option<f64>,
+    /// Median, 5 % and 95 % quantiles over the contributing runs (per dof for the map NEES and the NIS).
+    pub quantiles: [Option<f64>; 3],
 }
 
 impl StepStat {
@@ -176,10 +202,16 @@ pub fn verdict_rule(confidence: f64) -> String {
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct StatSummary {
     pub statistic: Statistic,
-    /// Time average of the per-step average (a number, not a test: steps are correlated).
+    /// Time average of the per-step mean over runs, in the statistic's own unit (a pose NEES has 3 dof, a
+    /// position NEES 2; the map NEES and the NIS a dof that varies: see `anees_per_dof`). A number, not a test:
+    /// steps are correlated.
     pub anees: Option<f64>,
-    /// Time average of the per-step average divided by its dof per run (1 when consistent).
+    /// Time average of the per-step median over runs, in the same unit.
+    pub anees_median: Option<f64>,
+    /// Time average of the per-step mean divided by its dof per run (1 when consistent).
     pub anees_per_dof: Option<f64>,
+    /// Time average of the per-step median divided by its dof per run.
+    pub anees_median_per_dof: Option<f64>,
     pub steps_judged: usize,
     pub fraction_in_bounds: Option<f64>,
     pub fraction_above: Option<f64>,
@@ -205,62 +237,46 @@ pub struct StatSummary {
     pub verdict: Verdict,
 }
 
-/// `mc_summary.json`.
+/// `mc_summary.json`. Every run's seed and numbers are in `mc_runs.csv`.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct McSummary {
     pub scenario: String,
     pub runs: usize,
     pub confidence: f64,
+    /// Run `i` has the seed `run_seed(base_seed, i)` (column `seed` of `mc_runs.csv`).
     pub base_seed: u64,
-    pub seeds: Vec<u64>,
     /// Pose NEES dof and the bounds of its M-run average (references.md §3: M = 50 → [2.36, 3.72]).
     pub dof: usize,
     pub bounds: [f64; 2],
+    /// Pose NEES (3 dof), time average of the per-step mean over runs (3 when consistent), and of the median.
     pub anees_pose: Option<f64>,
+    pub anees_pose_median: Option<f64>,
+    /// Position NEES (2 dof), likewise.
     pub anees_position: Option<f64>,
-    /// Map NEES per dof, time-averaged (1 when consistent).
-    pub anees_landmarks: Option<f64>,
-    /// Stacked NIS per dof, time-averaged (1 when consistent).
-    pub mean_nis: Option<f64>,
+    pub anees_position_median: Option<f64>,
+    /// Joint map NEES per dof, time average of the per-step mean (1 when consistent), and of the median.
+    pub anees_map_per_dof: Option<f64>,
+    pub anees_map_median_per_dof: Option<f64>,
+    /// Stacked NIS per dof, time average of the per-step mean (1 when consistent), and of the median.
+    pub mean_nis_per_dof: Option<f64>,
+    pub median_nis_per_dof: Option<f64>,
     /// Pose NEES share of steps inside its bounds.
     pub fraction_in_bounds: Option<f64>,
     #[serde(serialize_with = "verdict_name")]
     pub verdict: Verdict,
     pub rule: String,
     pub statistics: Vec<StatSummary>,
+    /// How the per-step median and 5–95 % columns of `mc_steps.csv` were computed (`exact`, or `sketch` with
+    /// `quantile_relative_accuracy`), decided by the study's size.
+    pub quantiles: QuantileMode,
+    pub quantile_relative_accuracy: Option<f64>,
     pub position_rmse_m: Option<f64>,
     pub heading_rmse_rad: Option<f64>,
     pub landmark_mae_m: Option<[f64; 2]>,
     pub runs_with_bumps: usize,
+    /// The seeds of the first [`BUMPED_SEEDS_LISTED`] runs with a bump (all are in `mc_runs.csv`).
     pub bumped_seeds: Vec<u64>,
     pub version: &'static str,
-}
-
-/// One row of `mc_steps.csv`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-struct CsvRow {
-    step: u64,
-    runs: usize,
-    pose_mean: Option<f64>,
-    pose_dof: usize,
-    pose_lo: Option<f64>,
-    pose_hi: Option<f64>,
-    position_mean: Option<f64>,
-    position_dof: usize,
-    position_lo: Option<f64>,
-    position_hi: Option<f64>,
-    map_mean: Option<f64>,
-    map_dof: usize,
-    map_lo: Option<f64>,
-    map_hi: Option<f64>,
-    map_per_dof: Option<f64>,
-    nis_mean: Option<f64>,
-    nis_dof: usize,
-    nis_lo: Option<f64>,
-    nis_hi: Option<f64>,
-    nis_per_dof: Option<f64>,
-    position_rmse_m: Option<f64>,
-    heading_rmse_rad: Option<f64>,
 }
 
 /// `mc_timing.json` (kept out of the files compared across thread counts).
@@ -281,28 +297,58 @@ pub struct McOutcome {
     pub rrd: Option<PathBuf>,
 }
 
+/// One row of `mc_runs.csv`: one run, so that a bad one can be found and repeated with `ekfslam run --seed`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RunRow {
+    pub run: usize,
+    pub seed: u64,
+    pub steps: u64,
+    pub position_rmse_m: Option<f64>,
+    pub heading_rmse_rad: Option<f64>,
+    pub landmark_rmse_m: Option<f64>,
+    pub landmarks_mapped: usize,
+    /// The run's time averages per dof (the samples the verdict tests; 1 when consistent).
+    pub pose_nees_per_dof: Option<f64>,
+    pub position_nees_per_dof: Option<f64>,
+    pub map_nees_per_dof: Option<f64>,
+    pub nis_per_dof: Option<f64>,
+    pub bumps: usize,
+    pub waypoints_given_up: usize,
+    pub map_nees_failures: usize,
+    pub nis_failures: usize,
+}
+
 /// The part of one run the statistics need.
 struct RunTrace {
-    seed: u64,
     rows: Vec<StepRow>,
-    bumped: bool,
     landmark_abs: Vec<[f64; 2]>,
+    row: RunRow,
 }
 
 impl RunTrace {
-    /// The run's time average of `st` per dof over the steps where it has a value (steps 1…; the prior is not
-    /// judged): the sample value the verdict tests. `None` when the run never had a value.
-    fn average_per_dof(&self, st: Statistic) -> Option<f64> {
-        mean(
-            self.rows
-                .iter()
-                .skip(1)
-                .filter_map(|r| st.of(r).map(|(v, d)| v / d as f64)),
-        )
+    /// The run's time averages per dof, in [`Statistic::ALL`] order.
+    fn averages(&self) -> [Option<f64>; 4] {
+        let r = &self.row;
+        [
+            r.pose_nees_per_dof,
+            r.position_nees_per_dof,
+            r.map_nees_per_dof,
+            r.nis_per_dof,
+        ]
     }
 }
 
-fn run_one(s: &RunConfig, seed: u64) -> Result<RunTrace, AppError> {
+/// The run's time average of `st` per dof over the steps where it has a value (steps 1…; the prior is not
+/// judged): the sample value the verdict tests. `None` when the run never had a value.
+fn average_per_dof(rows: &[StepRow], st: Statistic) -> Option<f64> {
+    mean(
+        rows.iter()
+            .skip(1)
+            .filter_map(|r| st.of(r).map(|(v, d)| v / d as f64)),
+    )
+}
+
+fn run_one(s: &RunConfig, run: usize, seed: u64) -> Result<RunTrace, AppError> {
     let mut source = make_source(s, seed)?;
     let r = runner::run(
         s,
@@ -324,12 +370,69 @@ fn run_one(s: &RunConfig, seed: u64) -> Result<RunTrace, AppError> {
                 .map(|t| [(l.x - t[0]).abs(), (l.y - t[1]).abs()])
         })
         .collect();
-    Ok(RunTrace {
+    let rows = r.metrics.rows;
+    let avg = |st| average_per_dof(&rows, st);
+    let row = RunRow {
+        run,
         seed,
-        bumped: totals.bumps > 0,
-        rows: r.metrics.rows,
+        steps: totals.steps,
+        position_rmse_m: totals.pose_rmse_m,
+        heading_rmse_rad: totals.heading_rmse_rad,
+        landmark_rmse_m: totals.landmark_rmse_m,
+        landmarks_mapped: totals.landmarks_mapped,
+        pose_nees_per_dof: avg(Statistic::PoseNees),
+        position_nees_per_dof: avg(Statistic::PositionNees),
+        map_nees_per_dof: avg(Statistic::MapNees),
+        nis_per_dof: avg(Statistic::Nis),
+        bumps: totals.bumps,
+        waypoints_given_up: totals.waypoints_given_up,
+        map_nees_failures: totals.map_nees_failures,
+        nis_failures: totals.nis_failures,
+    };
+    Ok(RunTrace {
+        rows,
         landmark_abs,
+        row,
     })
+}
+
+/// The study's totals over all runs, reduced in run-index order (the same sums as over every row at once).
+#[derive(Default)]
+struct StudyTotals {
+    position_sq: (f64, usize),
+    heading_sq: (f64, usize),
+    landmark_abs: ([f64; 2], usize),
+    /// Per run, its time averages (the verdict's samples): four numbers a run.
+    averages: Vec<[Option<f64>; 4]>,
+    runs_with_bumps: usize,
+    bumped_seeds: Vec<u64>,
+}
+
+impl StudyTotals {
+    fn add(&mut self, t: &RunTrace) {
+        for r in t.rows.iter().skip(1) {
+            if let Some(e) = r.position_error {
+                self.position_sq.0 += e * e;
+                self.position_sq.1 += 1;
+            }
+            if let Some(e) = r.heading_error {
+                self.heading_sq.0 += e * e;
+                self.heading_sq.1 += 1;
+            }
+        }
+        for a in &t.landmark_abs {
+            self.landmark_abs.0[0] += a[0];
+            self.landmark_abs.0[1] += a[1];
+            self.landmark_abs.1 += 1;
+        }
+        self.averages.push(t.averages());
+        if t.row.bumps > 0 {
+            self.runs_with_bumps += 1;
+            if self.bumped_seeds.len() < BUMPED_SEEDS_LISTED {
+                self.bumped_seeds.push(t.row.seed);
+            }
+        }
+    }
 }
 
 /// Runs the Monte-Carlo study.
@@ -337,34 +440,57 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
     let s = app::load_config(&req.scenario, req.seed, req.steps, &req.sets)?;
     check_study(&s, req.runs, req.confidence)?;
     let base = s.seed;
-    let seeds: Vec<u64> = (0..req.runs).map(|i| run_seed(base, i)).collect();
     // Fail early (before any thread starts or file is written) if the scenario cannot be set up.
-    make_source(&s, seeds.first().copied().unwrap_or(base))
-        .map_err(|e| app::setup_error(&req.scenario, e))?;
+    make_source(&s, run_seed(base, 0)).map_err(|e| app::setup_error(&req.scenario, e))?;
 
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(req.threads.unwrap_or(0))
         .build()
         .map_err(McError::from)?;
+    let mut files = req.out.as_deref().map(ResultFiles::create).transpose()?;
+    let mut runs_file = files
+        .as_ref()
+        .map(|f| f.csv_stream("mc_runs.csv"))
+        .transpose()?;
     let bar = progress_bar(req.runs as u64, req.progress);
     let started = Instant::now();
-    // Collecting an indexed parallel iterator keeps run-index order: the reduction below is the same for any
-    // thread count, so the results are bit-identical.
-    let traces: Vec<RunTrace> = pool.install(|| {
-        seeds
-            .par_iter()
-            .map(|&seed| {
-                let t = run_one(&s, seed);
-                bar.inc(1);
-                t
-            })
-            .collect::<Result<Vec<_>, _>>()
-    })?;
+    let mode = QuantileMode::for_study(req.runs, s.steps);
+    let mut steps = steps::StepAccumulator::new(mode, req.confidence);
+    let mut totals = StudyTotals::default();
+    let mut faint = Vec::new();
+    for start in (0..req.runs).step_by(RUN_BLOCK) {
+        let end = (start + RUN_BLOCK).min(req.runs);
+        // Collecting an indexed parallel iterator keeps run-index order, so the reduction below adds the runs in
+        // the same order at any thread count: the results are bit-identical.
+        let block: Vec<RunTrace> = pool.install(|| {
+            (start..end)
+                .into_par_iter()
+                .map(|i| {
+                    let t = run_one(&s, i, run_seed(base, i));
+                    bar.inc(1);
+                    t
+                })
+                .collect::<Result<Vec<_>, _>>()
+        })?;
+        for t in block {
+            steps.add_run(&t.rows);
+            totals.add(&t);
+            if let Some(w) = runs_file.as_mut() {
+                w.row(&t.row)?;
+            }
+            if faint.len() < FAINT_RUNS {
+                faint.push(t);
+            }
+        }
+        if let Some(w) = runs_file.as_mut() {
+            w.flush()?;
+        }
+    }
     let seconds = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
 
-    let table = StepTable::new(&traces, req.confidence);
-    let summary = summarise(&s, req, base, &seeds, &traces, &table);
+    let table = steps.finish();
+    let summary = summarise(&s, req, base, &totals, &table);
     let timing = McTiming {
         runs: req.runs,
         threads: pool.current_num_threads(),
@@ -384,20 +510,20 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
         req.no_record,
         default,
     );
-    let files = req.out.as_deref().map(ResultFiles::create).transpose()?;
     let rrd = match &sink {
-        Some(sink) => record(&s, sink, &seeds, &traces, &table)?,
+        Some(sink) => record(&s, sink, req.runs, &faint, &table)?,
         None => None,
     };
-    let files = match files {
-        Some(mut f) => {
+    let files = match (files.as_mut(), runs_file) {
+        (Some(f), Some(runs_file)) => {
+            f.finished(runs_file.finish()?);
             f.text("scenario.toml", &s.scenario_toml)?;
             f.csv("mc_steps.csv", &table.csv_rows())?;
             f.json("mc_summary.json", &summary)?;
             f.json("mc_timing.json", &timing)?;
-            f.into_paths()
+            files.map(ResultFiles::into_paths).unwrap_or_default()
         }
-        None => Vec::new(),
+        _ => Vec::new(),
     };
     Ok(McOutcome {
         summary,
@@ -411,10 +537,20 @@ fn progress_bar(len: u64, show: bool) -> indicatif::ProgressBar {
     if !show {
         return indicatif::ProgressBar::hidden();
     }
+    // Drawn on stderr when it is a terminal, hidden otherwise (indicatif's own rule).
     let bar = indicatif::ProgressBar::new(len);
-    let style =
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {per_sec}  ETA {eta}")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    let style = indicatif::ProgressStyle::with_template(
+        "{bar:40} {pos}/{len} runs  {rate}  ETA {eta}",
+    )
+    .map(|s| {
+        s.with_key(
+            "rate",
+            |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.1} runs/s", state.per_sec());
+            },
+        )
+    })
+    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
     bar
 }
@@ -426,6 +562,8 @@ pub struct JudgedStep {
     pub mean: f64,
     pub lo: f64,
     pub hi: f64,
+    /// Median over the runs, in the unit of `mean`.
+    pub median: Option<f64>,
     /// Mean dof per contributing run.
     pub dof_per_run: f64,
 }
@@ -454,10 +592,13 @@ pub fn judge(
     } else {
         test.verdict
     };
+    let medians = || judged.iter().filter_map(|j| Some((j.median?, j.dof_per_run)));
     StatSummary {
         statistic,
         anees: mean(judged.iter().map(|j| j.mean)),
+        anees_median: mean(medians().map(|(m, _)| m)),
         anees_per_dof: mean(judged.iter().map(|j| j.mean / j.dof_per_run)),
+        anees_median_per_dof: mean(medians().map(|(m, d)| m / d)),
         steps_judged: n,
         fraction_in_bounds: frac(inside),
         fraction_above: frac(above),
@@ -474,142 +615,18 @@ pub fn judge(
     }
 }
 
-/// Per-step statistics across runs.
-struct StepTable {
-    steps: Vec<u64>,
-    runs: Vec<usize>,
-    stats: Vec<[StepStat; 4]>,
-    rmse: Vec<(Option<f64>, Option<f64>)>,
-}
-
-impl StepTable {
-    fn new(traces: &[RunTrace], confidence: f64) -> Self {
-        let last = traces
-            .iter()
-            .filter_map(|t| t.rows.last().map(|r| r.step))
-            .max()
-            .unwrap_or(0);
-        let mut table = Self {
-            steps: Vec::new(),
-            runs: Vec::new(),
-            stats: Vec::new(),
-            rmse: Vec::new(),
-        };
-        for k in 1..=last {
-            let rows: Vec<&StepRow> = traces
-                .iter()
-                .filter_map(|t| t.rows.get(k as usize).filter(|r| r.step == k))
-                .collect();
-            let stats = Statistic::ALL.map(|st| {
-                let (mut sum, mut dof, mut m) = (0.0, 0, 0);
-                for r in &rows {
-                    if let Some((v, d)) = st.of(r) {
-                        sum += v;
-                        dof += d;
-                        m += 1;
-                    }
-                }
-                let missing = rows.iter().filter(|r| st.expected(r)).count() - m;
-                if m == 0 {
-                    return StepStat {
-                        missing,
-                        ..StepStat::default()
-                    };
-                }
-                let (lo, hi) = ekf::nees::average_bounds(dof as f64, m, confidence);
-                StepStat {
-                    runs: m,
-                    missing,
-                    mean: Some(sum / m as f64),
-                    dof,
-                    lo: Some(lo),
-                    hi: Some(hi),
-                }
-            });
-            table.steps.push(k);
-            table.runs.push(rows.len());
-            table.stats.push(stats);
-            table.rmse.push((
-                rms(rows.iter().filter_map(|r| r.position_error)),
-                rms(rows.iter().filter_map(|r| r.heading_error)),
-            ));
-        }
-        table
-    }
-
-    fn column(&self, st: Statistic) -> impl Iterator<Item = (u64, &StepStat)> {
-        let i = Statistic::ALL.iter().position(|s| *s == st).unwrap_or(0);
-        self.steps
-            .iter()
-            .copied()
-            .zip(self.stats.iter().map(move |s| &s[i]))
-    }
-
-    fn judge(&self, st: Statistic, run_averages: &[Option<f64>], level: f64) -> StatSummary {
-        let judged: Vec<JudgedStep> = self
-            .column(st)
-            .filter_map(|(step, s)| {
-                Some(JudgedStep {
-                    step,
-                    mean: s.mean?,
-                    lo: s.lo?,
-                    hi: s.hi?,
-                    dof_per_run: s.dof as f64 / s.runs as f64,
-                })
-            })
-            .collect();
-        let steps_with_missing_runs = self
-            .column(st)
-            .filter(|(_, s)| s.missing > 0 && s.runs > 0)
-            .count();
-        judge(st, &judged, steps_with_missing_runs, run_averages, level)
-    }
-
-    fn csv_rows(&self) -> Vec<CsvRow> {
-        (0..self.steps.len())
-            .map(|i| {
-                let [p, q, m, n] = self.stats[i];
-                CsvRow {
-                    step: self.steps[i],
-                    runs: self.runs[i],
-                    pose_mean: p.mean,
-                    pose_dof: p.dof,
-                    pose_lo: p.lo,
-                    pose_hi: p.hi,
-                    position_mean: q.mean,
-                    position_dof: q.dof,
-                    position_lo: q.lo,
-                    position_hi: q.hi,
-                    map_mean: m.mean,
-                    map_dof: m.dof,
-                    map_lo: m.lo,
-                    map_hi: m.hi,
-                    map_per_dof: m.per_dof().map(|v| v.0),
-                    nis_mean: n.mean,
-                    nis_dof: n.dof,
-                    nis_lo: n.lo,
-                    nis_hi: n.hi,
-                    nis_per_dof: n.per_dof().map(|v| v.0),
-                    position_rmse_m: self.rmse[i].0,
-                    heading_rmse_rad: self.rmse[i].1,
-                }
-            })
-            .collect()
-    }
-}
-
 fn summarise(
     s: &RunConfig,
     req: &McRequest,
     base: u64,
-    seeds: &[u64],
-    traces: &[RunTrace],
+    totals: &StudyTotals,
     table: &StepTable,
 ) -> McSummary {
     let averages = Statistic::ALL.map(|st| {
-        traces
+        totals
+            .averages
             .iter()
-            .map(|t| t.average_per_dof(st))
+            .map(|a| a[st.index()])
             .collect::<Vec<_>>()
     });
     let with_data = averages
@@ -620,24 +637,21 @@ fn summarise(
     let statistics: Vec<StatSummary> = Statistic::ALL
         .iter()
         .zip(&averages)
-        .map(|(st, a)| table.judge(*st, a, level))
+        .map(|(st, a)| {
+            judge(
+                *st,
+                &table.judged(*st),
+                table.steps_with_missing_runs(*st),
+                a,
+                level,
+            )
+        })
         .collect();
     let verdict = verdict::overall(&statistics.iter().map(|s| s.verdict).collect::<Vec<_>>());
-    let get =
-        |st: Statistic| &statistics[Statistic::ALL.iter().position(|s| *s == st).unwrap_or(0)];
-    let all_rows = || traces.iter().flat_map(|t| t.rows.iter().skip(1));
-    let abs: Vec<[f64; 2]> = traces
-        .iter()
-        .flat_map(|t| t.landmark_abs.iter().copied())
-        .collect();
-    let mae = (!abs.is_empty()).then(|| {
-        let n = abs.len() as f64;
-        [
-            abs.iter().map(|a| a[0]).sum::<f64>() / n,
-            abs.iter().map(|a| a[1]).sum::<f64>() / n,
-        ]
-    });
-    let bumped_seeds: Vec<u64> = traces.iter().filter(|t| t.bumped).map(|t| t.seed).collect();
+    let get = |st: Statistic| &statistics[st.index()];
+    let rms = |(sum, n): (f64, usize)| (n > 0).then(|| (sum / n as f64).sqrt());
+    let ([ax, ay], n) = totals.landmark_abs;
+    let mae = (n > 0).then(|| [ax / n as f64, ay / n as f64]);
     let (lo, hi) =
         ekf::nees::average_bounds(3.0 * req.runs as f64, req.runs.max(1), req.confidence);
     McSummary {
@@ -645,21 +659,27 @@ fn summarise(
         runs: req.runs,
         confidence: req.confidence,
         base_seed: base,
-        seeds: seeds.to_vec(),
         dof: 3,
         bounds: [lo, hi],
         anees_pose: get(Statistic::PoseNees).anees,
+        anees_pose_median: get(Statistic::PoseNees).anees_median,
         anees_position: get(Statistic::PositionNees).anees,
-        anees_landmarks: get(Statistic::MapNees).anees_per_dof,
-        mean_nis: get(Statistic::Nis).anees_per_dof,
+        anees_position_median: get(Statistic::PositionNees).anees_median,
+        anees_map_per_dof: get(Statistic::MapNees).anees_per_dof,
+        anees_map_median_per_dof: get(Statistic::MapNees).anees_median_per_dof,
+        mean_nis_per_dof: get(Statistic::Nis).anees_per_dof,
+        median_nis_per_dof: get(Statistic::Nis).anees_median_per_dof,
         fraction_in_bounds: get(Statistic::PoseNees).fraction_in_bounds,
         verdict,
         rule: verdict_rule(req.confidence),
-        position_rmse_m: rms(all_rows().filter_map(|r| r.position_error)),
-        heading_rmse_rad: rms(all_rows().filter_map(|r| r.heading_error)),
+        quantiles: table.mode,
+        quantile_relative_accuracy: (table.mode == QuantileMode::Sketch)
+            .then_some(SKETCH_RELATIVE_ACCURACY),
+        position_rmse_m: rms(totals.position_sq),
+        heading_rmse_rad: rms(totals.heading_sq),
         landmark_mae_m: mae,
-        runs_with_bumps: bumped_seeds.len(),
-        bumped_seeds,
+        runs_with_bumps: totals.runs_with_bumps,
+        bumped_seeds: totals.bumped_seeds.clone(),
         statistics,
         version: VERSION,
     }
@@ -669,20 +689,17 @@ fn summarise(
 fn record(
     s: &RunConfig,
     sink: &rec::Sink,
-    seeds: &[u64],
-    traces: &[RunTrace],
+    runs: usize,
+    faint: &[RunTrace],
     table: &StepTable,
 ) -> Result<Option<PathBuf>, AppError> {
     let mut r = rec::Recorder::open("ekfslam-mc", &format!("{}-mc-seed{}", s.name, s.seed), sink)?;
     r.set_recording_name(&format!(
         "{} · Monte-Carlo, {} runs · base seed {} · {}",
-        s.name,
-        seeds.len(),
-        s.seed,
-        s.filter.kind
+        s.name, runs, s.seed, s.filter.kind
     ))?;
     for st in Statistic::ALL {
-        let per_dof = matches!(st, Statistic::MapNees | Statistic::Nis);
+        let per_dof = st.per_dof();
         // Map NEES and NIS change dof as the map grows: they are shown per dof, so one axis fits the whole run.
         let triples: Vec<Option<(f64, f64, f64)>> = table
             .column(st)
@@ -709,7 +726,7 @@ fn record(
             lo: &lo,
             hi: &hi,
         })?;
-        for (i, t) in traces.iter().take(5).enumerate() {
+        for (i, t) in faint.iter().enumerate() {
             let steps: Vec<u64> = t.rows.iter().skip(1).map(|r| r.step).collect();
             let values: Vec<Option<f64>> = t
                 .rows
@@ -723,9 +740,12 @@ fn record(
             r.log_mc_run(&name, i, &steps, &values)?;
         }
     }
+    // How many runs each step averages: fewer at the end, where runs ended earlier (the bounds widen there).
+    let alive: Vec<Option<f64>> = table.runs.iter().map(|&n| Some(n as f64)).collect();
+    r.log_mc_count("runs_per_step", "runs averaged", &table.steps, &alive)?;
     // Run 0 again with the recorder, so its world, trajectory and final map are in the same recording.
-    if let Some(&seed) = seeds.first() {
-        let mut source = make_source(s, seed)?;
+    if let Some(t) = faint.first() {
+        let mut source = make_source(s, t.row.seed)?;
         runner::run(
             s,
             source.as_mut(),
@@ -811,6 +831,7 @@ mod tests {
                 mean,
                 lo: 1.0,
                 hi: 2.0,
+                median: Some(mean),
                 dof_per_run: 3.0,
             })
             .collect()

@@ -24,10 +24,41 @@ pub fn mean(values: impl IntoIterator<Item = f64>) -> Option<f64> {
     (n > 0).then(|| sum / n as f64)
 }
 
+/// Median (the mean of the two middle values for an even count); `None` for no values.
+pub fn median(values: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let mut v: Vec<f64> = values.into_iter().collect();
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    (n > 0).then(|| {
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    })
+}
+
+/// Writes a time rounded to nanoseconds, so that `k · dt` prints as `62.3`, not `62.300000000000004`.
+pub fn serialize_time<S: serde::Serializer>(t: &f64, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_f64(round_time(*t))
+}
+
+/// A time rounded to nanoseconds (what `steps.csv` and the TUM files show).
+pub fn round_time(t: f64) -> f64 {
+    if t.is_finite() && t.abs() < 1e9 {
+        (t * 1e9).round() / 1e9
+    } else {
+        // Beyond 1e9 s (absolute data-set times) a double has no nanoseconds left to round.
+        t
+    }
+}
+
 /// One row of `steps.csv`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct StepRow {
     pub step: u64,
+    /// Seconds since the start (data sets: their own clock), rounded to nanoseconds when written.
+    #[serde(serialize_with = "serialize_time")]
     pub time: f64,
     pub true_x: Option<f64>,
     pub true_y: Option<f64>,
@@ -91,9 +122,12 @@ pub struct Totals {
     pub landmarks_mapped: usize,
     pub final_pose: [f64; 3],
     pub final_pose_nees: Option<f64>,
+    /// Mean and median over steps of the pose NEES (3 dof: 3 expected when consistent).
     pub mean_pose_nees: Option<f64>,
-    /// Mean NIS of single re-observations (2 dof each; 2 expected when consistent).
-    pub mean_nis: Option<f64>,
+    pub median_pose_nees: Option<f64>,
+    /// Mean and median NIS of single re-observations, per observation (2 dof each: 2 expected when consistent).
+    pub mean_nis_per_observation: Option<f64>,
+    pub median_nis_per_observation: Option<f64>,
     pub observations_used: usize,
     pub landmarks_initialised: usize,
     pub observations_rejected: usize,
@@ -136,12 +170,12 @@ pub struct RunMetrics {
 pub struct Metrics {
     truth: BTreeMap<u64, [f64; 2]>,
     rows: Vec<StepRow>,
-    nis_sum: f64,
-    nis_count: usize,
+    /// NIS of every re-observation used, in order.
+    nis_values: Vec<f64>,
     /// Compute the joint map NEES at steps that are multiples of this (0: never).
     map_nees_every: u64,
-    /// Per landmark: re-observations used, the sum of their NIS values, how many had one.
-    per_landmark: BTreeMap<u64, (usize, f64, usize)>,
+    /// Per landmark: re-observations used and their NIS values.
+    per_landmark: BTreeMap<u64, (usize, Vec<f64>)>,
 }
 
 impl Metrics {
@@ -150,8 +184,7 @@ impl Metrics {
             truth,
             map_nees_every,
             rows: Vec::new(),
-            nis_sum: 0.0,
-            nis_count: 0,
+            nis_values: Vec::new(),
             per_landmark: BTreeMap::new(),
         }
     }
@@ -198,15 +231,9 @@ impl Metrics {
                     if let Some(id) = o.id {
                         let e = self.per_landmark.entry(id).or_default();
                         e.0 += 1;
-                        if let Some(v) = o.nis {
-                            e.1 += v;
-                            e.2 += 1;
-                        }
+                        e.1.extend(o.nis);
                     }
-                    if let Some(v) = o.nis {
-                        self.nis_sum += v;
-                        self.nis_count += 1;
-                    }
+                    self.nis_values.extend(o.nis);
                 }
             }
         }
@@ -268,7 +295,10 @@ impl Metrics {
                 continue;
             };
             let truth = self.truth.get(&id);
-            let (used, nis_sum, nis_n) = self.per_landmark.get(&id).copied().unwrap_or_default();
+            let (used, nis) = self
+                .per_landmark
+                .get(&id)
+                .map_or((0, &[][..]), |(u, v)| (*u, &v[..]));
             report.push(crate::landmarks::LandmarkRow {
                 id,
                 true_x: truth.map(|t| t[0]),
@@ -284,7 +314,8 @@ impl Metrics {
                     c.cholesky().map(|ch| e.dot(&ch.solve(&e)))
                 }),
                 observations: used,
-                mean_nis: (nis_n > 0).then(|| nis_sum / nis_n as f64),
+                mean_nis_per_observation: mean(nis.iter().copied()),
+                median_nis_per_observation: median(nis.iter().copied()),
             });
             let error_m = truth.map(|t| {
                 abs[0].push((m[0] - t[0]).abs());
@@ -318,7 +349,9 @@ impl Metrics {
             final_pose: [pose[0], pose[1], pose[2]],
             final_pose_nees: self.rows.last().and_then(|r| r.pose_nees),
             mean_pose_nees: mean(rows.iter().filter_map(|r| r.pose_nees)),
-            mean_nis: (self.nis_count > 0).then(|| self.nis_sum / self.nis_count as f64),
+            median_pose_nees: median(rows.iter().filter_map(|r| r.pose_nees)),
+            mean_nis_per_observation: mean(self.nis_values.iter().copied()),
+            median_nis_per_observation: median(self.nis_values.iter().copied()),
             observations_used: rows.iter().map(|r| r.updated).sum(),
             landmarks_initialised: rows.iter().map(|r| r.initialised).sum(),
             observations_rejected: rows.iter().map(|r| r.rejected).sum(),

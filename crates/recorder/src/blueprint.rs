@@ -169,6 +169,9 @@ fn mc_layout(names: &[String]) -> Grid {
 
 /// A Monte-Carlo series name in words: `map_nees_per_dof` → "map NEES per dof, mean over runs".
 pub fn mc_title(name: &str) -> String {
+    if name == "runs_per_step" {
+        return "runs averaged per step (fewer where runs ended early)".to_owned();
+    }
     let words: Vec<String> = name
         .split(['_', '-'])
         .map(|w| match w {

@@ -9,6 +9,12 @@ pub enum RecorderError {
     )]
     ViewerNotFound,
 
+    #[error(
+        "no Rerun viewer is listening at {url} ({reason}): start one with `rerun`, or record to a file with \
+         --save FILE.rrd"
+    )]
+    ViewerNotListening { url: String, reason: String },
+
     #[error("{0:?} is not a valid Rerun application id (it must not be empty)")]
     InvalidApplicationId(String),
 

@@ -102,8 +102,16 @@ impl Recorder {
                 }
                 (builder.spawn()?, None)
             }
-            Sink::Connect(None) => (builder.connect_grpc()?, None),
-            Sink::Connect(Some(url)) => (builder.connect_grpc_opts(url.as_str())?, None),
+            Sink::Connect(url) => {
+                let url = url.as_deref().unwrap_or(sink::DEFAULT_CONNECT_URL);
+                sink::probe_viewer(url, std::time::Duration::from_secs(2)).map_err(|reason| {
+                    RecorderError::ViewerNotListening {
+                        url: url.to_string(),
+                        reason,
+                    }
+                })?;
+                (builder.connect_grpc_opts(url)?, None)
+            }
             Sink::Save(path) => {
                 let partial = sink::partial_path(path)?;
                 let rec = builder.save(&partial)?;
@@ -385,6 +393,23 @@ impl Recorder {
         )?;
         self.send_scalar_column(path, steps, values)?;
         self.note_mc_name(series_name)
+    }
+
+    /// Logs a per-step count of a study (e.g. the runs each step averages) under `plots/mc/<name>/count`, shown
+    /// in a panel of its own.
+    pub fn log_mc_count(
+        &mut self,
+        name: &str,
+        label: &str,
+        steps: &[u64],
+        values: &[Option<Real>],
+    ) -> Result<(), RecorderError> {
+        check_series_name(name)?;
+        check_lengths(name, "count", steps, values)?;
+        let path = paths::mc_series(name, "count");
+        self.style_series(&path, label, style::PLOT_MC_MEAN, style::WIDTH_MEAN, true)?;
+        self.send_scalar_column(path, steps, values)?;
+        self.note_mc_name(name)
     }
 
     /// Flushes everything; for `Save`, completes the file and renames it to its final path, which it returns.
@@ -813,6 +838,34 @@ mod tests {
             "{message}"
         );
         assert!(message.contains("--save FILE.rrd"), "{message}");
+    }
+
+    #[test]
+    fn connecting_to_no_viewer_fails_at_once_with_the_url() {
+        // A port nothing listens on: bind one, then free it.
+        let port = std::net::TcpListener::bind("127.0.0.1:0")
+            .unwrap()
+            .local_addr()
+            .unwrap()
+            .port();
+        let url = format!("rerun+http://127.0.0.1:{port}/proxy");
+        let started = std::time::Instant::now();
+        let err = Recorder::open("t", "t", &Sink::Connect(Some(url.clone())))
+            .err()
+            .expect("no viewer listens");
+        assert!(started.elapsed() < std::time::Duration::from_secs(3));
+        assert!(
+            matches!(&err, RecorderError::ViewerNotListening { url: u, .. } if *u == url),
+            "{err}"
+        );
+        assert_eq!(
+            sink::viewer_address("rerun+http://127.0.0.1:9876/proxy").as_deref(),
+            Some("127.0.0.1:9876")
+        );
+        assert_eq!(
+            sink::viewer_address("rerun://viewer.local").as_deref(),
+            Some("viewer.local:9876")
+        );
     }
 
     #[test]

@@ -1,5 +1,5 @@
-//! Every file name, JSON key and CSV column the report reads, in one place. The result files are still changing
-//! (issue 15 §2 plans unit suffixes such as `…_per_dof`): a renamed key is one edit here.
+//! Every file name, JSON key and CSV column the report reads, in one place: a renamed key is one edit here. Keys
+//! name their unit where it could be read two ways (`…_per_dof`, `…_per_observation`).
 
 /// Files of a single run folder.
 pub const SUMMARY: &str = "summary.json";
@@ -58,7 +58,9 @@ pub mod summary {
         ("landmarks_mapped", "landmarks mapped", ""),
         ("final_pose_nees", "final pose NEES (3 dof)", ""),
         ("mean_pose_nees", "mean pose NEES (3 dof)", ""),
-        ("mean_nis", "mean NIS per observation (2 dof)", ""),
+        ("median_pose_nees", "median pose NEES (3 dof)", ""),
+        ("mean_nis_per_observation", "mean NIS per observation (2 dof)", ""),
+        ("median_nis_per_observation", "median NIS per observation (2 dof)", ""),
         ("observations_used", "observations used", ""),
         ("observations_rejected", "observations rejected", ""),
         ("bumps", "steps with a bump", ""),
@@ -112,7 +114,9 @@ pub mod mc_summary {
     /// Columns of the verdict table, one row per entry of `statistics`: key, label, shown as a percentage.
     pub const STATISTIC_COLUMNS: &[(&str, &str, bool)] = &[
         ("anees", "ANEES", false),
+        ("anees_median", "median", false),
         ("anees_per_dof", "per dof", false),
+        ("anees_median_per_dof", "median per dof", false),
         ("steps_judged", "steps judged", false),
         ("fraction_in_bounds", "inside", true),
         ("fraction_above", "above", true),
@@ -125,6 +129,12 @@ pub mod mc_summary {
         ("runs", "runs", ""),
         ("confidence", "confidence", ""),
         ("base_seed", "base seed", ""),
+        ("anees_pose", "pose ANEES (3 dof), mean over runs", ""),
+        ("anees_pose_median", "pose ANEES (3 dof), median over runs", ""),
+        ("anees_map_per_dof", "map ANEES per dof, mean over runs", ""),
+        ("anees_map_median_per_dof", "map ANEES per dof, median over runs", ""),
+        ("mean_nis_per_dof", "NIS per dof, mean over runs", ""),
+        ("median_nis_per_dof", "NIS per dof, median over runs", ""),
         ("position_rmse_m", "position RMSE", "m"),
         ("heading_rmse_rad", "heading RMSE", "rad"),
         ("runs_with_bumps", "runs with bumps", ""),
@@ -138,8 +148,8 @@ pub mod mc_steps {
     pub const POSITION_RMSE: &str = "position_rmse_m";
     pub const HEADING_RMSE: &str = "heading_rmse_rad";
 
-    /// The columns of one statistic. `median`, `p05` and `p95` are not in the files yet (see the report's notes);
-    /// they are drawn when present.
+    /// The columns of one statistic. `median`, `p05` and `p95` are quantiles over the runs in the unit of `mean`
+    /// (exact or sketched: `quantiles` in `mc_summary.json`); they are drawn when present.
     pub struct Statistic {
         pub title: &'static str,
         pub mean: &'static str,

@@ -629,7 +629,9 @@ fn tum_files_hold_the_truth_and_the_estimate_with_rounded_times() {
         for (l, r) in lines.iter().zip(&records) {
             let f: Vec<&str> = l.split(' ').collect();
             assert_eq!(f.len(), 8, "{l}");
-            assert_eq!((f[0], f[1], f[2], f[3]), (&r[ct], &r[cx], &r[cy], "0"), "{file}: {l}");
+            let same = |a: &str, b: &str| a.parse::<f64>().unwrap().to_bits() == b.parse::<f64>().unwrap().to_bits();
+            assert!(same(f[0], &r[ct]) && same(f[1], &r[cx]) && same(f[2], &r[cy]), "{file}: {l}");
+            assert_eq!(f[3], "0");
             let theta: f64 = r[cth].parse().unwrap();
             let (qz, qw): (f64, f64) = (f[6].parse().unwrap(), f[7].parse().unwrap());
             assert!(((2.0 * qw * qz).atan2(1.0 - 2.0 * qz * qz) - theta).abs() < 1e-12);

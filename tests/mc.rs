@@ -424,10 +424,16 @@ fn a_study_of_two_blocks_is_thread_independent_and_each_row_repeats_with_its_see
             single.to_str().unwrap(),
         ],
     ));
-    let s = json(&single.join("summary.json"));
+    // Read the number as written (serde_json's default parser may be one ulp off).
+    let text = std::fs::read_to_string(single.join("summary.json")).unwrap();
+    let written = text
+        .split("\"pose_rmse_m\": ")
+        .nth(1)
+        .and_then(|t| t.split([',', '\n']).next())
+        .unwrap();
     assert_eq!(
-        last["position_rmse_m"].parse::<f64>().unwrap(),
-        s["pose_rmse_m"].as_f64().unwrap(),
+        last["position_rmse_m"].parse::<f64>().unwrap().to_bits(),
+        written.parse::<f64>().unwrap().to_bits(),
         "run 69 of the study is `ekfslam run --seed {}`",
         last["seed"]
     );

@@ -424,6 +424,11 @@ mod tests {
             for st in Statistic::ALL {
                 let (e, s) = (&e[st.index()], &s[st.index()]);
                 assert_eq!(e.mean, s.mean, "means are exact in both modes");
+                if e.runs == 0 {
+                    // The rows carry no map NEES.
+                    assert_eq!(s.quantiles, [None; 3]);
+                    continue;
+                }
                 for (qe, qs) in e.quantiles.iter().zip(&s.quantiles) {
                     let (qe, qs) = (qe.unwrap(), qs.unwrap());
                     // The sketch's rank ⌊q(n−1)⌋ may be one below the nearest rank: one value step (0.01)

@@ -549,13 +549,24 @@ fn connect_takes_its_url_after_an_equals_sign_and_fails_at_once_without_a_viewer
     // Before: `--connect square` took `square` as the URL; with --out the run hung silently.
     let o = ekfslam(
         dir.path(),
-        &["run", &url, "square", "--steps", "20", "--out", out.to_str().unwrap()],
+        &[
+            "run",
+            &url,
+            "square",
+            "--steps",
+            "20",
+            "--out",
+            out.to_str().unwrap(),
+        ],
     );
     assert!(started.elapsed() < std::time::Duration::from_secs(20));
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
     assert_eq!(e.lines().count(), 1, "one line: {e}");
-    assert!(e.contains("no Rerun viewer is listening at") && e.contains(&port.to_string()), "{e}");
+    assert!(
+        e.contains("no Rerun viewer is listening at") && e.contains(&port.to_string()),
+        "{e}"
+    );
     // A bare --connect before the scenario does not swallow it either.
     let o = ekfslam(dir.path(), &["run", "--connect", "square", "--steps", "5"]);
     assert!(!stderr(&o).contains("required"), "{}", stderr(&o));
@@ -568,27 +579,55 @@ fn a_folder_named_like_a_builtin_does_not_shadow_it_and_a_typo_gets_a_suggestion
     let out = dir.path().join("mc");
     ok(&ekfslam(
         dir.path(),
-        &["mc", "square", "--runs", "2", "--steps", "5", "--no-record", "--out", out.to_str().unwrap()],
+        &[
+            "mc",
+            "square",
+            "--runs",
+            "2",
+            "--steps",
+            "5",
+            "--no-record",
+            "--out",
+            out.to_str().unwrap(),
+        ],
     ));
     // `./square` names the folder: an error about reading it, not the built-in.
-    let o = ekfslam(dir.path(), &["run", "./square", "--steps", "5", "--no-record"]);
+    let o = ekfslam(
+        dir.path(),
+        &["run", "./square", "--steps", "5", "--no-record"],
+    );
     assert_eq!(o.status.code(), Some(2));
     let o = ekfslam(dir.path(), &["run", "sqare", "--no-record"]);
     assert_eq!(o.status.code(), Some(2));
     let e = stderr(&o);
-    assert!(e.contains("did you mean `square`?") && e.contains("octagon"), "{e}");
+    assert!(
+        e.contains("did you mean `square`?") && e.contains("octagon"),
+        "{e}"
+    );
 }
 
 #[test]
 fn help_lists_each_commands_own_files_and_report_writes_the_page() {
     let dir = tmp();
     let mc = ok(&ekfslam(dir.path(), &["mc", "--help"]));
-    for f in ["mc_summary.json", "mc_steps.csv", "mc_runs.csv", "mc_timing.json", "<name>-mc.rrd"] {
+    for f in [
+        "mc_summary.json",
+        "mc_steps.csv",
+        "mc_runs.csv",
+        "mc_timing.json",
+        "<name>-mc.rrd",
+    ] {
         assert!(mc.contains(f), "mc --help lacks {f}:\n{mc}");
     }
     assert!(!mc.contains("steps.csv, landmarks.csv"), "{mc}");
     let run = ok(&ekfslam(dir.path(), &["run", "--help"]));
-    for f in ["summary.json", "steps.csv", "estimate.tum", "truth.tum", "<name>.rrd"] {
+    for f in [
+        "summary.json",
+        "steps.csv",
+        "estimate.tum",
+        "truth.tum",
+        "<name>.rrd",
+    ] {
         assert!(run.contains(f), "run --help lacks {f}:\n{run}");
     }
     assert!(!run.contains("mc_summary"), "{run}");
@@ -598,11 +637,23 @@ fn help_lists_each_commands_own_files_and_report_writes_the_page() {
     let out = dir.path().join("r");
     ok(&ekfslam(
         dir.path(),
-        &["run", "square", "--steps", "30", "--no-record", "--report", "--out", out.to_str().unwrap()],
+        &[
+            "run",
+            "square",
+            "--steps",
+            "30",
+            "--no-record",
+            "--report",
+            "--out",
+            out.to_str().unwrap(),
+        ],
     ));
     assert!(out.join("report.html").exists());
     // Progress is drawn only on a terminal: a captured stderr stays empty.
-    let o = ekfslam(dir.path(), &["run", "square", "--steps", "300", "--no-record"]);
+    let o = ekfslam(
+        dir.path(),
+        &["run", "square", "--steps", "300", "--no-record"],
+    );
     assert_eq!(stderr(&o), "", "no progress on a pipe");
 }
 
@@ -612,7 +663,15 @@ fn tum_files_hold_the_truth_and_the_estimate_with_rounded_times() {
     let out = dir.path().join("out");
     ok(&ekfslam(
         dir.path(),
-        &["run", "square", "--steps", "40", "--no-record", "--out", out.to_str().unwrap()],
+        &[
+            "run",
+            "square",
+            "--steps",
+            "40",
+            "--no-record",
+            "--out",
+            out.to_str().unwrap(),
+        ],
     ));
     for (file, x, y, th) in [
         ("estimate.tum", "est_x", "est_y", "est_theta"),
@@ -629,8 +688,13 @@ fn tum_files_hold_the_truth_and_the_estimate_with_rounded_times() {
         for (l, r) in lines.iter().zip(&records) {
             let f: Vec<&str> = l.split(' ').collect();
             assert_eq!(f.len(), 8, "{l}");
-            let same = |a: &str, b: &str| a.parse::<f64>().unwrap().to_bits() == b.parse::<f64>().unwrap().to_bits();
-            assert!(same(f[0], &r[ct]) && same(f[1], &r[cx]) && same(f[2], &r[cy]), "{file}: {l}");
+            let same = |a: &str, b: &str| {
+                a.parse::<f64>().unwrap().to_bits() == b.parse::<f64>().unwrap().to_bits()
+            };
+            assert!(
+                same(f[0], &r[ct]) && same(f[1], &r[cx]) && same(f[2], &r[cy]),
+                "{file}: {l}"
+            );
             assert_eq!(f[3], "0");
             let theta: f64 = r[cth].parse().unwrap();
             let (qz, qw): (f64, f64) = (f[6].parse().unwrap(), f[7].parse().unwrap());

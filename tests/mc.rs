@@ -290,7 +290,10 @@ fn mc_summary_has_the_documented_fields_and_every_run_repeats_with_its_seed() {
     for (i, r) in runs.iter().enumerate() {
         assert_eq!(r["run"], i.to_string());
         let seed: u64 = r["seed"].parse().unwrap();
-        assert!(seed <= i64::MAX as u64, "a run seed must be usable as --seed: {seed}");
+        assert!(
+            seed <= i64::MAX as u64,
+            "a run seed must be usable as --seed: {seed}"
+        );
         assert!(r["pose_nees_per_dof"].parse::<f64>().unwrap() > 0.0);
     }
     // The spread columns the report draws are there and bracket the median.
@@ -403,8 +406,17 @@ fn a_study_of_two_blocks_is_thread_independent_and_each_row_repeats_with_its_see
         ok(&ekfslam(
             dir.path(),
             &[
-                "mc", "square", "--runs", "70", "--steps", "5", "--threads", t, "--out",
-                out.to_str().unwrap(), "--no-record",
+                "mc",
+                "square",
+                "--runs",
+                "70",
+                "--steps",
+                "5",
+                "--threads",
+                t,
+                "--out",
+                out.to_str().unwrap(),
+                "--no-record",
             ],
         ));
     }
@@ -420,7 +432,14 @@ fn a_study_of_two_blocks_is_thread_independent_and_each_row_repeats_with_its_see
     ok(&ekfslam(
         dir.path(),
         &[
-            "run", "square", "--steps", "5", "--seed", &last["seed"], "--no-record", "--out",
+            "run",
+            "square",
+            "--steps",
+            "5",
+            "--seed",
+            &last["seed"],
+            "--no-record",
+            "--out",
             single.to_str().unwrap(),
         ],
     ));

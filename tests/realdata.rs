@@ -189,6 +189,9 @@ fn dataset2_robot1_calibrates_replays_with_a_per_landmark_report_and_no_suspect_
             "id", "true_x", "true_y", "est_x", "est_y", "cov_xx", "cov_xy", "cov_yy"
         ]
     );
-    assert!(headers.iter().any(|h| h == "nees") && headers.iter().any(|h| h == "mean_nis_per_observation"));
+    assert!(
+        headers.iter().any(|h| h == "nees")
+            && headers.iter().any(|h| h == "mean_nis_per_observation")
+    );
     assert_eq!(csv.records().count(), 15);
 }

@@ -301,18 +301,17 @@ fn step_bar(steps: u64, show: bool) -> indicatif::ProgressBar {
         return indicatif::ProgressBar::hidden();
     }
     let bar = indicatif::ProgressBar::new(steps);
-    let style = indicatif::ProgressStyle::with_template(
-        "{bar:40} step {pos}/{len}  {rate}  ETA {eta}",
-    )
-    .map(|s| {
-        s.with_key(
-            "rate",
-            |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
-                let _ = write!(w, "{:.0} steps/s", state.per_sec());
-            },
-        )
-    })
-    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    let style =
+        indicatif::ProgressStyle::with_template("{bar:40} step {pos}/{len}  {rate}  ETA {eta}")
+            .map(|s| {
+                s.with_key(
+                    "rate",
+                    |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{:.0} steps/s", state.per_sec());
+                    },
+                )
+            })
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
     bar
 }
@@ -530,7 +529,9 @@ mod tests {
         let e = scenario_source(Path::new("sqare")).unwrap_err().to_string();
         assert!(e.contains("did you mean `square`?"), "{e}");
         assert!(e.contains("loop_closure") && e.contains("freiburg"), "{e}");
-        let e = scenario_source(Path::new("zzzzzzzz")).unwrap_err().to_string();
+        let e = scenario_source(Path::new("zzzzzzzz"))
+            .unwrap_err()
+            .to_string();
         assert!(!e.contains("did you mean"), "{e}");
     }
 

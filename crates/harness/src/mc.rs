@@ -539,18 +539,17 @@ fn progress_bar(len: u64, show: bool) -> indicatif::ProgressBar {
     }
     // Drawn on stderr when it is a terminal, hidden otherwise (indicatif's own rule).
     let bar = indicatif::ProgressBar::new(len);
-    let style = indicatif::ProgressStyle::with_template(
-        "{bar:40} {pos}/{len} runs  {rate}  ETA {eta}",
-    )
-    .map(|s| {
-        s.with_key(
-            "rate",
-            |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
-                let _ = write!(w, "{:.1} runs/s", state.per_sec());
-            },
-        )
-    })
-    .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    let style =
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs  {rate}  ETA {eta}")
+            .map(|s| {
+                s.with_key(
+                    "rate",
+                    |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                        let _ = write!(w, "{:.1} runs/s", state.per_sec());
+                    },
+                )
+            })
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
     bar.set_style(style);
     bar
 }
@@ -592,7 +591,11 @@ pub fn judge(
     } else {
         test.verdict
     };
-    let medians = || judged.iter().filter_map(|j| Some((j.median?, j.dof_per_run)));
+    let medians = || {
+        judged
+            .iter()
+            .filter_map(|j| Some((j.median?, j.dof_per_run)))
+    };
     StatSummary {
         statistic,
         anees: mean(judged.iter().map(|j| j.mean)),

@@ -183,17 +183,30 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let files = ResultFiles::create(dir.path()).unwrap();
         let mut w = files.csv_stream("runs.csv").unwrap();
-        w.row(&Row { run: 0, value: Some(1.5) }).unwrap();
+        w.row(&Row {
+            run: 0,
+            value: Some(1.5),
+        })
+        .unwrap();
         w.flush().unwrap();
         assert!(!dir.path().join("runs.csv").exists());
-        w.row(&Row { run: 1, value: None }).unwrap();
+        w.row(&Row {
+            run: 1,
+            value: None,
+        })
+        .unwrap();
         let path = w.finish().unwrap();
         assert_eq!(
             std::fs::read_to_string(path).unwrap(),
             "run,value\n0,1.5\n1,\n"
         );
         let mut dropped = files.csv_stream("other.csv").unwrap();
-        dropped.row(&Row { run: 0, value: None }).unwrap();
+        dropped
+            .row(&Row {
+                run: 0,
+                value: None,
+            })
+            .unwrap();
         drop(dropped);
         let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
         assert_eq!(names.len(), 1, "only runs.csv is left");

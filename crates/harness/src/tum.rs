@@ -37,8 +37,11 @@ mod tests {
             est_theta: std::f64::consts::FRAC_PI_2,
             ..StepRow::default()
         };
-        let text = estimate(&[row.clone()]);
-        let f: Vec<f64> = text.split_whitespace().map(|v| v.parse().unwrap()).collect();
+        let text = estimate(std::slice::from_ref(&row));
+        let f: Vec<f64> = text
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect();
         assert!(text.starts_with("62.3 1.5 -2 0 0 0 "), "{text}");
         assert_eq!(f.len(), 8);
         // (qz, qw) = (sin π/4, cos π/4), a unit quaternion whose yaw atan2(2 qw qz, 1 − 2 qz²) is θ.

@@ -53,6 +53,43 @@ pub(crate) fn partial_path(path: &Path) -> Result<PathBuf, RecorderError> {
     Ok(path.with_file_name(partial))
 }
 
+/// The viewer URL `--connect` uses without one: Rerun's local gRPC proxy.
+pub const DEFAULT_CONNECT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
+
+/// The `host:port` of a Rerun viewer URL (`rerun+http://host:port/proxy`, `rerun://…`, `http://…`); the port
+/// defaults to Rerun's 9876.
+pub fn viewer_address(url: &str) -> Option<String> {
+    let rest = url.split_once("://").map_or(url, |(_, r)| r);
+    let authority = rest.split('/').next().filter(|a| !a.is_empty())?;
+    let has_port = authority
+        .rsplit_once(':')
+        .is_some_and(|(_, p)| p.parse::<u16>().is_ok() && !authority.ends_with(']'));
+    Some(if has_port {
+        authority.to_string()
+    } else {
+        format!("{authority}:9876")
+    })
+}
+
+/// Whether something accepts TCP connections at the viewer URL, within `timeout`: Rerun's gRPC client would
+/// otherwise buffer and retry silently, and a run "connected" to no viewer would hang or fail only at the end.
+pub fn probe_viewer(url: &str, timeout: std::time::Duration) -> Result<(), String> {
+    use std::net::ToSocketAddrs;
+    let address = viewer_address(url).ok_or_else(|| "the URL names no host".to_string())?;
+    let addrs: Vec<_> = address
+        .to_socket_addrs()
+        .map_err(|e| format!("cannot resolve {address}: {e}"))?
+        .collect();
+    let mut last = format!("{address} resolves to no address");
+    for a in addrs {
+        match std::net::TcpStream::connect_timeout(&a, timeout) {
+            Ok(_) => return Ok(()),
+            Err(e) => last = format!("{a}: {e}"),
+        }
+    }
+    Err(last)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -108,41 +145,4 @@ mod tests {
             Err(RecorderError::InvalidSavePath { .. })
         ));
     }
-}
-
-/// The viewer URL `--connect` uses without one: Rerun's local gRPC proxy.
-pub const DEFAULT_CONNECT_URL: &str = "rerun+http://127.0.0.1:9876/proxy";
-
-/// The `host:port` of a Rerun viewer URL (`rerun+http://host:port/proxy`, `rerun://…`, `http://…`); the port
-/// defaults to Rerun's 9876.
-pub fn viewer_address(url: &str) -> Option<String> {
-    let rest = url.split_once("://").map_or(url, |(_, r)| r);
-    let authority = rest.split('/').next().filter(|a| !a.is_empty())?;
-    let has_port = authority
-        .rsplit_once(':')
-        .is_some_and(|(_, p)| p.parse::<u16>().is_ok() && !authority.ends_with(']'));
-    Some(if has_port {
-        authority.to_string()
-    } else {
-        format!("{authority}:9876")
-    })
-}
-
-/// Whether something accepts TCP connections at the viewer URL, within `timeout`: Rerun's gRPC client would
-/// otherwise buffer and retry silently, and a run "connected" to no viewer would hang or fail only at the end.
-pub fn probe_viewer(url: &str, timeout: std::time::Duration) -> Result<(), String> {
-    use std::net::ToSocketAddrs;
-    let address = viewer_address(url).ok_or_else(|| "the URL names no host".to_string())?;
-    let addrs: Vec<_> = address
-        .to_socket_addrs()
-        .map_err(|e| format!("cannot resolve {address}: {e}"))?
-        .collect();
-    let mut last = format!("{address} resolves to no address");
-    for a in addrs {
-        match std::net::TcpStream::connect_timeout(&a, timeout) {
-            Ok(_) => return Ok(()),
-            Err(e) => last = format!("{a}: {e}"),
-        }
-    }
-    Err(last)
 }

@@ -208,7 +208,9 @@ impl StepAccumulator {
             table.steps.push(i as u64 + 1);
             table.runs.push(cell.alive);
             table.stats.push(stats);
-            table.rmse.push((rms(cell.position_sq), rms(cell.heading_sq)));
+            table
+                .rmse
+                .push((rms(cell.position_sq), rms(cell.heading_sq)));
         }
         table
     }
@@ -416,7 +418,8 @@ mod tests {
 
     #[test]
     fn sketch_quantiles_are_within_their_relative_accuracy() {
-        let value = |i: usize, k: u64| 0.05 + ((i * 7919 + k as usize * 104_729) % 1000) as f64 / 100.0;
+        let value =
+            |i: usize, k: u64| 0.05 + ((i * 7919 + k as usize * 104_729) % 1000) as f64 / 100.0;
         let all = runs(1000, 4, value);
         let exact = table(QuantileMode::Exact, &all);
         let sketch = table(QuantileMode::Sketch, &all);

@@ -802,11 +802,15 @@ pub fn format_summary(s: &McSummary, t: &McTiming) -> String {
         ));
     }
     out.push_str(&format!(
-        "\n  run avg: mean over runs of each run's time average per dof (1 when consistent), tested at level {:.4}\n  pose NEES bounds (3 dof, M = {}): [{:.3}, {:.3}]\n  position RMSE {} m, heading RMSE {} rad, landmark MAE {}\n  runs with bumps: {}{}\n  {:.2} runs/s on {} threads\n\n  verdict: {}\n  rule: {}\n",
+        "\n  run avg: mean over runs of each run's time average per dof (1 when consistent), tested at level {:.4}\n  pose NEES bounds (3 dof, M = {}): [{:.3}, {:.3}]\n  per-step median and 5–95 % over runs: {}\n  position RMSE {} m, heading RMSE {} rad, landmark MAE {}\n  runs with bumps: {}{}\n  {:.2} runs/s on {} threads\n\n  verdict: {}\n  rule: {}\n",
         level,
         s.runs,
         s.bounds[0],
         s.bounds[1],
+        match s.quantile_relative_accuracy {
+            Some(a) => format!("sketched (relative accuracy {a})"),
+            None => "exact".to_string(),
+        },
         f(s.position_rmse_m),
         f(s.heading_rmse_rad),
         s.landmark_mae_m.map_or("—".into(), |[x, y]| format!("({x:.4}, {y:.4}) m")),

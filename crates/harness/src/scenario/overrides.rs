@@ -3,6 +3,11 @@
 
 use super::load::{ScenarioError, key_parts, key_path};
 
+/// The most parts a `--set` key may have. The deepest key of the schema has five
+/// (`world.obstacles[0].center.0`); a bound keeps a key of thousands of parts from nesting as many tables, whose
+/// recursive conversion would overflow the stack.
+pub const MAX_KEY_PARTS: usize = 16;
+
 /// A `--set key.path=value` override (or a command-line flag such as `--seed` that sets a top-level key).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Override {
@@ -19,6 +24,18 @@ impl std::str::FromStr for Override {
             .split_once('=')
             .ok_or_else(|| format!("`{s}`: expected KEY=VALUE, e.g. sensor.fov_deg=90"))?;
         let key = key.trim();
+        if value.contains(['\n', '\r']) {
+            return Err(format!(
+                "`{}`: the value spans lines; give one value per --set (`--set a=1 --set b=2`)",
+                s.escape_debug()
+            ));
+        }
+        let parts = key_parts(key).len();
+        if parts > MAX_KEY_PARTS {
+            return Err(format!(
+                "the key has {parts} parts; at most {MAX_KEY_PARTS} (the deepest scenario key has 5)"
+            ));
+        }
         if key.is_empty() || key.split('.').any(str::is_empty) || key_parts(key).is_empty() {
             return Err(format!(
                 "`{s}`: the key must be a dotted path such as sensor.fov_deg"
@@ -62,12 +79,20 @@ impl Override {
 }
 
 pub(crate) fn apply_override(table: &mut toml::Table, o: &Override) -> Result<(), ScenarioError> {
-    // A value is read as TOML (number, bool, array, quoted string); anything else is taken as a bare string.
+    let parts = key_parts(&o.key);
+    // The same bounds as parsing (an `Override` can also be built directly).
+    if parts.len() > MAX_KEY_PARTS || o.value.contains(['\n', '\r']) {
+        return Err(ScenarioError::one(
+            o.label().escape_debug().to_string(),
+            format!("a key of at most {MAX_KEY_PARTS} parts and a value on one line are expected"),
+        ));
+    }
+    // A value is read as TOML (number, bool, array, quoted string); anything else is taken as a bare string. It is
+    // on one line (checked above), so the document `v = …` holds `v` alone: nothing after it can be dropped.
     let value = toml::from_str::<toml::Table>(&format!("v = {}", o.value))
         .ok()
         .and_then(|mut t| t.remove("v"))
         .unwrap_or_else(|| toml::Value::String(o.value.clone()));
-    let parts = key_parts(&o.key);
     let mut cursor = table;
     for (i, part) in parts.iter().enumerate() {
         let last = i + 1 == parts.len();
@@ -167,5 +192,30 @@ mod tests {
         assert!(o.covers("world.obstacles[0].radius"));
         assert!(!Override::set("sensor.fov", "1").covers("sensor.fov_deg"));
         assert_eq!(Override::flag("seed", "3").label(), "--seed 3");
+    }
+
+    /// Issue 14: a key of 20 000 dotted parts nested as many tables and overflowed the stack (abort, no message).
+    #[test]
+    fn a_key_of_thousands_of_parts_is_refused_with_the_limit() {
+        let key = vec!["a"; 20_000].join(".");
+        let e = format!("{key}=1").parse::<Override>().unwrap_err();
+        assert!(e.contains("20000 parts; at most 16"), "{e}");
+        let deepest = format!("{}=1", vec!["a"; MAX_KEY_PARTS].join("."));
+        assert!(deepest.parse::<Override>().is_ok());
+        // Built directly, it is refused when applied.
+        let e = apply_override(&mut table(""), &Override::set(&key, "1")).unwrap_err();
+        assert!(e.to_string().contains("at most 16 parts"), "{e}");
+    }
+
+    /// Issue 14: `--set 'sensor.max_range=3\nsensor.fov_deg=9999'` set max_range and silently dropped the rest.
+    #[test]
+    fn a_value_spanning_lines_is_refused_not_truncated() {
+        let e = "sensor.max_range=3\nsensor.fov_deg=9999"
+            .parse::<Override>()
+            .unwrap_err();
+        assert!(e.contains("the value spans lines"), "{e}");
+        assert!("a=3\r\nb=4".parse::<Override>().is_err());
+        let e = apply_override(&mut table(""), &Override::set("a", "3\nb = 4")).unwrap_err();
+        assert!(e.to_string().contains("a value on one line"), "{e}");
     }
 }

@@ -4,6 +4,7 @@ mod util;
 
 mod cli;
 mod datasets;
+mod hostile;
 mod installed;
 mod mc;
 mod noise_bias;

@@ -93,11 +93,12 @@ struct CalibrateArgs {
 struct McArgs {
     #[command(flatten)]
     scenario: ScenarioArgs,
-    /// Number of independent runs M (seeds derived from the base seed and the run index).
-    #[arg(long, default_value_t = 50)]
+    /// Number of independent runs M (seeds derived from the base seed and the run index), at most 1000000.
+    #[arg(long, default_value_t = 50,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=mc::MAX_RUNS as u64))]
     runs: usize,
-    /// Worker threads (default: one per core). Results are bit-identical for any value.
-    #[arg(long)]
+    /// Worker threads (default: one per core), at most 1024. Results are bit-identical for any value.
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=mc::MAX_THREADS as u64))]
     threads: Option<usize>,
     /// Confidence of the two-sided χ² bounds, in (0.5, 1).
     #[arg(long, default_value_t = 0.95)]
@@ -175,7 +176,34 @@ struct RunArgs {
     viewer: ViewerArgs,
 }
 
+/// On SIGINT or SIGTERM, removes the partial files being written (`*.partial`: results and recordings are
+/// written under temporary names) and exits with the conventional status 128 + signal (130, 143).
+#[cfg(unix)]
+fn exit_cleanly_on_signals() {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let Ok(mut signals) = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]) else {
+        return; // the default action (terminate) stays; partial files are then left, named as such
+    };
+    std::thread::spawn(move || {
+        if let Some(signal) = signals.forever().next() {
+            let removed = ekfslam_harness::output::remove_partial_files();
+            let name = if signal == SIGINT {
+                "SIGINT"
+            } else {
+                "SIGTERM"
+            };
+            eprintln!(
+                "\ninterrupted ({name}): nothing more is written; removed {} partial file(s)",
+                removed.len()
+            );
+            std::process::exit(128 + signal);
+        }
+    });
+}
+
 fn main() -> ExitCode {
+    #[cfg(unix)]
+    exit_cleanly_on_signals();
     let cli = Cli::parse();
     match cli.command {
         Command::Validate { files } => validate(&files),
@@ -299,7 +327,7 @@ fn report(r: anyhow::Result<()>) -> ExitCode {
     match r {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
+            eprintln!("error: {}", app::error_message(e.as_ref()));
             ExitCode::from(2)
         }
     }
@@ -349,6 +377,9 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
         outln!("per landmark:\n{}", app::format_landmarks(&outcome.summary));
     }
     print_outputs(&outcome.files, outcome.rrd.as_deref());
+    for note in &outcome.notes {
+        outln!("note: {note}");
+    }
     Ok(())
 }
 

@@ -8,7 +8,7 @@ use serde::Serialize;
 use crate::builtins;
 use crate::lower::{self, LowerError, RunConfig};
 use crate::metrics::Totals;
-use crate::output::{OutputError, ResultFiles};
+use crate::output::{self, OutputError, ResultFiles};
 use crate::runner::{self, RunError, RunOptions, Timing};
 use crate::scenario::load::Base;
 use crate::scenario::{self, Override, Scenario, ScenarioError, ScenarioText};
@@ -32,6 +32,14 @@ pub enum AppError {
     Setup { file: String, error: SourceError },
     #[error(transparent)]
     Run(#[from] RunError),
+    /// `validate`: the scenario loads, but its first steps fail (the filter cannot start).
+    #[error("{file}: the run fails in its first {steps} steps: {error}{warnings}")]
+    Start {
+        file: String,
+        steps: u64,
+        error: RunError,
+        warnings: String,
+    },
     #[error(transparent)]
     Output(#[from] OutputError),
     #[error(transparent)]
@@ -42,6 +50,22 @@ pub enum AppError {
     Export(#[from] crate::export::ExportError),
     #[error(transparent)]
     Calibrate(#[from] crate::calibrate::CalibrateError),
+}
+
+/// An error and its causes on one line, each cause once: an error whose message already holds its cause's text
+/// (`filter failed: step 2 …`, with the filter's error as its source) would otherwise print it twice.
+pub fn error_message(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut out = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        let text = c.to_string();
+        if !out.contains(&text) {
+            out.push_str(": ");
+            out.push_str(&text);
+        }
+        cause = c.source();
+    }
+    out
 }
 
 /// Reads a scenario from a file, or a built-in one by name when no such file exists.
@@ -98,19 +122,33 @@ pub fn setup_error(scenario: &Path, error: SourceError) -> AppError {
     }
 }
 
-/// Checks scenario files: one result per file.
+/// How many steps `validate` runs to check that the filter starts: a filter that cannot start (a singular assumed
+/// noise, an absurd prior) fails in its first updates, while a run that works is cheap to start.
+pub const VALIDATE_STEPS: u64 = 20;
+
+/// Checks scenario files: one result per file. Each is loaded, lowered, set up and run for
+/// [`VALIDATE_STEPS`] steps without recording, so that what only a run would find is found here.
 pub fn validate(paths: &[PathBuf]) -> Vec<(PathBuf, Result<(), AppError>)> {
-    paths
-        .iter()
-        .map(|p| {
-            let r = load_config(p, None, None, &[]).and_then(|cfg| {
-                make_source(&cfg, cfg.seed)
-                    .map(|_| ())
-                    .map_err(|e| setup_error(p, e))
-            });
-            (p.clone(), r)
-        })
-        .collect()
+    paths.iter().map(|p| (p.clone(), validate_one(p))).collect()
+}
+
+fn validate_one(path: &Path) -> Result<(), AppError> {
+    let cfg = load_config(path, None, None, &[])?;
+    let mut source = make_source(&cfg, cfg.seed).map_err(|e| setup_error(path, e))?;
+    let options = RunOptions {
+        max_steps: cfg.steps.min(VALIDATE_STEPS),
+        recorder: None,
+        progress: None,
+    };
+    match runner::run(&cfg, source.as_mut(), options) {
+        Ok(_) => Ok(()),
+        Err(error) => Err(AppError::Start {
+            file: path.display().to_string(),
+            steps: VALIDATE_STEPS,
+            error,
+            warnings: cfg.warnings.iter().map(|w| format!(" ({w})")).collect(),
+        }),
+    }
 }
 
 /// `summary.json`.
@@ -174,6 +212,30 @@ pub struct RunOutcome {
     pub timing: TimingReport,
     pub rrd: Option<PathBuf>,
     pub files: Vec<PathBuf>,
+    /// Things about the output the user should know (an older recording left beside new results), one line each.
+    pub notes: Vec<String>,
+}
+
+/// The files a command reads, which it must never overwrite: the scenario file and its data files (a UTIAS
+/// folder's files).
+pub fn input_files(scenario: &Path, cfg: &RunConfig) -> Vec<PathBuf> {
+    let mut files = vec![scenario.to_path_buf()];
+    match &cfg.source {
+        lower::SourceConfig::Freiburg(f) => {
+            for d in std::iter::once(&f.sensor_data).chain(&f.world) {
+                if let lower::DataFile::Path(p) = d {
+                    files.push(p.clone());
+                }
+            }
+        }
+        lower::SourceConfig::Utias(u) => {
+            if let Ok(entries) = std::fs::read_dir(&u.dir) {
+                files.extend(entries.flatten().map(|e| e.path()));
+            }
+        }
+        lower::SourceConfig::Sim(_) => {}
+    }
+    files
 }
 
 /// Runs one scenario: validation first (nothing is written for a bad scenario), then the run, then the files.
@@ -187,11 +249,30 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
         req.no_record,
         default,
     );
-    let files = req.out.as_deref().map(ResultFiles::create).transpose()?;
+    let inputs = input_files(&req.scenario, &cfg);
+    if let Some(rec::Sink::Save(path)) = &sink {
+        output::check_target(path, &inputs)?;
+    }
+    let files = match req.out.as_deref() {
+        Some(dir) => Some(ResultFiles::create(dir)?.protecting(inputs)),
+        None => None,
+    };
+    let mut notes = Vec::new();
+    if let (None, Some(dir)) = (&sink, &req.out) {
+        let old = dir.join(format!("{}.rrd", cfg.name));
+        if old.is_file() {
+            notes.push(format!(
+                "{} is from an earlier run: this one was not recorded (--no-record)",
+                old.display()
+            ));
+        }
+    }
+    let mut _partial = None;
     let mut recorder = match &sink {
         Some(sink) => {
             let r =
                 rec::Recorder::open("ekfslam", &format!("{}-seed{}", cfg.name, cfg.seed), sink)?;
+            _partial = r.partial_path().map(output::register_partial);
             r.set_recording_name(&format!(
                 "{} · seed {} · {}",
                 cfg.name, cfg.seed, cfg.filter.kind
@@ -247,6 +328,7 @@ pub fn run(req: &RunRequest, progress: Option<&dyn Fn(u64)>) -> Result<RunOutcom
         timing,
         rrd,
         files,
+        notes,
     })
 }
 
@@ -402,6 +484,52 @@ pub fn format_landmarks(s: &Summary) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Issue 14: filter failures printed their cause twice ("filter failed: X: X").
+    #[test]
+    fn an_error_prints_each_cause_once() {
+        let filter = ekfslam_ekf::FilterError::NotPositiveDefinite {
+            step: 2,
+            landmark: Some(2),
+        };
+        let text = filter.to_string();
+        let e = AppError::Run(RunError::Filter(filter));
+        let m = error_message(&e);
+        assert_eq!(m.matches(&text).count(), 1, "{m}");
+        assert!(m.starts_with("filter failed: "), "{m}");
+        // A cause the message does not hold is kept.
+        let io = OutputError {
+            path: "x".into(),
+            message: "m".into(),
+        };
+        assert_eq!(error_message(&io), "cannot write x: m");
+    }
+
+    /// Issue 14: scenarios whose filter cannot start (a singular assumed sensor noise with a noisy world, an
+    /// absurd prior) validated and were found only by `run`.
+    #[test]
+    fn validate_runs_the_first_steps_and_reports_a_filter_that_cannot_start() {
+        let dir = tempfile::tempdir().unwrap();
+        let zero = builtins::scenario("square")
+            .unwrap()
+            .replace("sigma_range = 0.01", "sigma_range = 0.0")
+            .replace("sigma_range_per_m = 0.03", "sigma_range_per_m = 0.0")
+            .replace("sigma_bearing_deg = 2.0", "sigma_bearing_deg = 0.0");
+        let path = dir.path().join("zero.toml");
+        std::fs::write(&path, zero).unwrap();
+        let results = validate(std::slice::from_ref(&path));
+        let e = results[0].1.as_ref().err().expect("refused").to_string();
+        assert!(
+            e.contains("zero.toml: the run fails in its first 20 steps"),
+            "{e}"
+        );
+        assert!(e.contains("not positive definite"), "{e}");
+        assert!(
+            e.contains("noise-free measurement component"),
+            "the warning says why: {e}"
+        );
+        assert!(validate(&[PathBuf::from("square")])[0].1.is_ok());
+    }
 
     #[test]
     fn the_sink_is_the_one_asked_for_else_a_file_beside_the_results_else_none() {

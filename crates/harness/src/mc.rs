@@ -35,12 +35,31 @@ pub enum McError {
     NoiseFree,
     #[error("--runs must be >= 1")]
     NoRuns,
+    #[error("--runs {0} is more than the limit of {MAX_RUNS}")]
+    TooManyRuns(usize),
+    #[error("--threads {0} must be in 1..={MAX_THREADS}")]
+    Threads(usize),
     #[error(
         "--confidence {0} must be in (0.5, 1): below 0.5 the bounds leave out most of a consistent filter's values"
     )]
     Confidence(f64),
     #[error("cannot start the worker threads: {0}")]
     ThreadPool(#[from] rayon::ThreadPoolBuildError),
+}
+
+/// The most runs of one study (`--runs`): ten times the largest study measured (10⁵ runs of the square), and a
+/// bound on what a mistyped count can cost before any output.
+pub const MAX_RUNS: usize = 1_000_000;
+
+/// The most worker threads (`--threads`): each is an OS thread with its own stack; far more than cores only costs.
+pub const MAX_THREADS: usize = 1024;
+
+/// Whether `--threads` is in range (`None`: one per core).
+pub fn check_threads(threads: Option<usize>) -> Result<(), McError> {
+    match threads {
+        Some(t) if t == 0 || t > MAX_THREADS => Err(McError::Threads(t)),
+        _ => Ok(()),
+    }
 }
 
 /// Whether a study of `cfg` with `runs` runs at `confidence` can give a verdict that means something.
@@ -51,6 +70,9 @@ pub fn check_study(cfg: &RunConfig, runs: usize, confidence: f64) -> Result<(), 
     }
     if runs == 0 {
         return Err(McError::NoRuns);
+    }
+    if runs > MAX_RUNS {
+        return Err(McError::TooManyRuns(runs));
     }
     if !(confidence > 0.5 && confidence < 1.0) {
         return Err(McError::Confidence(confidence));
@@ -336,6 +358,7 @@ fn run_one(s: &RunConfig, seed: u64) -> Result<RunTrace, AppError> {
 pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
     let s = app::load_config(&req.scenario, req.seed, req.steps, &req.sets)?;
     check_study(&s, req.runs, req.confidence)?;
+    check_threads(req.threads)?;
     let base = s.seed;
     let seeds: Vec<u64> = (0..req.runs).map(|i| run_seed(base, i)).collect();
     // Fail early (before any thread starts or file is written) if the scenario cannot be set up.

@@ -1,7 +1,12 @@
-//! Result files. Each file is written whole or not at all: to a temporary name in the same folder, then renamed.
+//! Result files. Each file is written whole or not at all: to a temporary name in the same folder
+//! (`.NAME.XXXXXX.partial`, unique per process), then renamed. Only regular files are replaced, never the command's
+//! own inputs; an output folder is locked while a command writes into it; temporary files are registered so that a
+//! signal handler can remove them ([`remove_partial_files`]).
 
+use std::fs::File;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::sync::Mutex;
 
 use serde::Serialize;
 
@@ -22,17 +27,109 @@ impl OutputError {
     }
 }
 
-/// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename).
+/// The lock file of an output folder: held (an advisory `flock`, released by the system when the process ends, so
+/// it never goes stale) by the command writing into the folder.
+pub const LOCK_FILE: &str = ".ekfslam.lock";
+
+/// Temporary files being written now, removed by [`remove_partial_files`] on a signal.
+static PARTIAL_FILES: Mutex<Vec<PathBuf>> = Mutex::new(Vec::new());
+
+/// Registers a temporary file for removal on a signal, until the returned guard is dropped.
+pub fn register_partial(path: &Path) -> PartialGuard {
+    if let Ok(mut files) = PARTIAL_FILES.lock() {
+        files.push(path.to_path_buf());
+    }
+    PartialGuard(path.to_path_buf())
+}
+
+/// Unregisters its temporary file when dropped (it was renamed into place, or removed).
+#[must_use]
+pub struct PartialGuard(PathBuf);
+
+impl Drop for PartialGuard {
+    fn drop(&mut self) {
+        if let Ok(mut files) = PARTIAL_FILES.lock() {
+            if let Some(i) = files.iter().rposition(|p| *p == self.0) {
+                files.swap_remove(i);
+            }
+        }
+    }
+}
+
+/// Removes every registered temporary file and returns those removed. For a signal handler that then exits: the
+/// registry stays locked, so no new temporary file is registered (its writer blocks) until the process ends.
+pub fn remove_partial_files() -> Vec<PathBuf> {
+    let files = match PARTIAL_FILES.lock() {
+        Ok(files) => files,
+        Err(poisoned) => poisoned.into_inner(),
+    };
+    let removed = files
+        .iter()
+        .filter(|p| std::fs::remove_file(p).is_ok())
+        .cloned()
+        .collect();
+    std::mem::forget(files);
+    removed
+}
+
+/// Refuses to write `path` when it exists and is not a regular file (a FIFO, a device, a folder: renaming over it
+/// would replace it), or when it is one of `inputs` (`run x.toml --save x.toml`).
+pub fn check_target(path: &Path, inputs: &[PathBuf]) -> Result<(), OutputError> {
+    let Ok(meta) = std::fs::metadata(path) else {
+        return Ok(()); // nothing there yet
+    };
+    if !meta.is_file() {
+        return Err(OutputError::new(
+            path,
+            "it exists and is not a regular file (a FIFO, device or folder would be replaced); give a file path",
+        ));
+    }
+    let target = std::fs::canonicalize(path).ok();
+    if let Some(input) = inputs
+        .iter()
+        .find(|i| target.is_some() && std::fs::canonicalize(i).ok() == target)
+    {
+        return Err(OutputError::new(
+            path,
+            format!(
+                "it is this command's input {}; choose another output",
+                input.display()
+            ),
+        ));
+    }
+    Ok(())
+}
+
+/// Writes `bytes` to `path` atomically (temporary file in the same folder, then rename), with the usual mode of a
+/// new file (0666 less the umask, like the `.rrd`).
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    write_atomic_with(path, |f| f.write_all(bytes))
+}
+
+/// [`write_atomic`] with the bytes produced by `write` (a test injects a failing writer here).
+fn write_atomic_with(
+    path: &Path,
+    write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> Result<(), OutputError> {
+    check_target(path, &[])?;
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    let mut tmp = tempfile::NamedTempFile::new_in(dir).map_err(|e| OutputError::new(path, e))?;
-    tmp.write_all(bytes)
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    #[cfg(unix)]
+    let permissions = std::os::unix::fs::PermissionsExt::from_mode(0o666);
+    let prefix = format!(".{name}.");
+    let mut builder = tempfile::Builder::new();
+    builder.prefix(&prefix).suffix(".partial");
+    #[cfg(unix)]
+    builder.permissions(permissions);
+    let mut tmp = builder
+        .tempfile_in(dir)
         .map_err(|e| OutputError::new(path, e))?;
-    tmp.as_file()
-        .sync_all()
+    let _registered = register_partial(tmp.path());
+    write(tmp.as_file_mut())
+        .and_then(|()| tmp.as_file().sync_all())
         .map_err(|e| OutputError::new(path, e))?;
     tmp.persist(path)
         .map_err(|e| OutputError::new(path, e.error))?;
@@ -61,20 +158,59 @@ pub fn create_dir(dir: &Path) -> Result<(), OutputError> {
     std::fs::create_dir_all(dir).map_err(|e| OutputError::new(dir, e))
 }
 
+/// Locks an output folder for this process: a second command writing into the same folder fails here, clearly,
+/// instead of interleaving its files with the first one's.
+pub fn lock_dir(dir: &Path) -> Result<File, OutputError> {
+    let path = dir.join(LOCK_FILE);
+    let file = File::options()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| OutputError::new(&path, e))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(OutputError::new(
+            dir,
+            format!(
+                "another ekfslam command is writing into this folder (it holds {LOCK_FILE}); wait for it or \
+                 choose another --out"
+            ),
+        )),
+        Err(std::fs::TryLockError::Error(e)) => Err(OutputError::new(&path, e)),
+    }
+}
+
 /// The result files of one command, written into its output folder one by one (each whole), in the order given.
+/// The folder stays locked ([`lock_dir`]) while this value lives.
 pub struct ResultFiles {
     dir: PathBuf,
     written: Vec<PathBuf>,
+    inputs: Vec<PathBuf>,
+    _lock: File,
 }
 
 impl ResultFiles {
-    /// Creates the output folder (and its parents).
+    /// Creates the output folder (and its parents) and locks it.
     pub fn create(dir: &Path) -> Result<Self, OutputError> {
         create_dir(dir)?;
         Ok(Self {
             dir: dir.to_path_buf(),
             written: Vec::new(),
+            inputs: Vec::new(),
+            _lock: lock_dir(dir)?,
         })
+    }
+
+    /// Files that must never be overwritten (the command's scenario and data files).
+    pub fn protecting(mut self, inputs: Vec<PathBuf>) -> Self {
+        self.inputs = inputs;
+        self
+    }
+
+    /// The output folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
     }
 
     fn write(
@@ -83,6 +219,7 @@ impl ResultFiles {
         f: impl FnOnce(&Path) -> Result<(), OutputError>,
     ) -> Result<(), OutputError> {
         let p = self.dir.join(name);
+        check_target(&p, &self.inputs)?;
         f(&p)?;
         self.written.push(p);
         Ok(())
@@ -103,5 +240,91 @@ impl ResultFiles {
     /// The files written, in order.
     pub fn into_paths(self) -> Vec<PathBuf> {
         self.written
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Issue 14: a full disk. The writer is injected (no unprivileged small filesystem here): this covers the
+    /// message and that nothing is left behind, not the kernel's behaviour on a real full disk.
+    #[test]
+    fn a_full_disk_names_the_file_and_its_cause_and_leaves_nothing() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("summary.json");
+        let full = |_: &mut dyn Write| Err(std::io::Error::from_raw_os_error(28)); // ENOSPC
+        let e = write_atomic_with(&path, full).unwrap_err().to_string();
+        assert!(e.contains("summary.json"), "{e}");
+        assert!(e.contains("No space left on device"), "{e}");
+        let left: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert!(left.is_empty(), "nothing half-written: {left:?}");
+    }
+
+    /// Issue 14: result files were created 0600 while the `.rrd` was 0644.
+    #[cfg(unix)]
+    #[test]
+    fn result_files_get_the_usual_mode_of_a_new_file() {
+        use std::os::unix::fs::PermissionsExt as _;
+        let dir = tempfile::tempdir().unwrap();
+        let usual = dir.path().join("usual");
+        std::fs::write(&usual, "x").unwrap();
+        let ours = dir.path().join("steps.csv");
+        write_atomic(&ours, b"x").unwrap();
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&ours), mode(&usual));
+    }
+
+    /// Issue 14: `--save` onto a FIFO or device replaced it with a regular file; `run x.toml --save x.toml`
+    /// overwrote the scenario.
+    #[cfg(unix)]
+    #[test]
+    fn a_device_a_folder_or_an_input_is_never_replaced() {
+        let e = write_atomic(Path::new("/dev/null"), b"x")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+        let dir = tempfile::tempdir().unwrap();
+        let e = write_atomic(dir.path(), b"x").unwrap_err().to_string();
+        assert!(e.contains("not a regular file"), "{e}");
+        let input = dir.path().join("x.toml");
+        std::fs::write(&input, "name = 'x'").unwrap();
+        let spelled_otherwise = dir.path().join(".").join("x.toml");
+        let e = check_target(&spelled_otherwise, std::slice::from_ref(&input))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("is this command's input"), "{e}");
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), "name = 'x'");
+        let mut files = ResultFiles::create(dir.path())
+            .unwrap()
+            .protecting(vec![input.clone()]);
+        assert!(files.text("x.toml", "overwritten").is_err());
+        assert_eq!(std::fs::read_to_string(&input).unwrap(), "name = 'x'");
+    }
+
+    /// Issue 14: two runs into one folder shared a temporary name and left a corrupt recording.
+    #[test]
+    fn a_second_writer_into_a_locked_folder_fails_clearly_until_the_first_is_done() {
+        let dir = tempfile::tempdir().unwrap();
+        let first = ResultFiles::create(dir.path()).unwrap();
+        // A second open file description, as a second process would have: `flock` refuses it.
+        let e = ResultFiles::create(dir.path()).err().unwrap().to_string();
+        assert!(
+            e.contains("another ekfslam command is writing into this folder"),
+            "{e}"
+        );
+        drop(first);
+        assert!(ResultFiles::create(dir.path()).is_ok());
+    }
+
+    #[test]
+    fn registered_partial_files_are_unregistered_when_done() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.partial");
+        {
+            let _g = register_partial(&p);
+            assert!(PARTIAL_FILES.lock().unwrap().contains(&p));
+        }
+        assert!(!PARTIAL_FILES.lock().unwrap().contains(&p));
     }
 }

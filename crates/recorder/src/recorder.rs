@@ -2,7 +2,7 @@
 
 use std::collections::{BTreeMap, HashSet};
 use std::ffi::OsStr;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use rerun::blueprint::BlueprintActivation;
@@ -47,7 +47,7 @@ struct PendingFile {
 
 /// Logs one run (or a Monte-Carlo study) to a Rerun sink.
 ///
-/// A `Save` recording is written to `NAME.partial` beside the target and renamed on [`Recorder::finish`]; a
+/// A `Save` recording is written to `NAME.PID.partial` beside the target (unique per process) and renamed on [`Recorder::finish`]; a
 /// recorder dropped without `finish` (a failed run) deletes it, so a `.rrd` on disk is always complete.
 /// For a file, per-step data is buffered and sent in columns (see `emit.rs`); a live viewer gets each step as
 /// it is logged.
@@ -168,6 +168,12 @@ impl Recorder {
             .rec
             .log_static(paths::WORLD, &Transform3D::from_scale([1.0, -1.0, 1.0]))?;
         Ok(recorder)
+    }
+
+    /// The temporary file a `Save` recording is being written to (renamed on [`finish`](Self::finish)), for a
+    /// caller that removes it on a signal.
+    pub fn partial_path(&self) -> Option<&Path> {
+        self.pending.as_ref().map(|f| f.partial.as_path())
     }
 
     /// Names the recording in the viewer's sources panel (e.g. "square · seed 7 · ekf").

@@ -41,7 +41,8 @@ fn is_executable(path: &Path) -> bool {
     path.is_file()
 }
 
-/// The temporary name a `Save` recording is written under, beside the final path: `NAME.partial`.
+/// The temporary name a `Save` recording is written under, beside the final path: `NAME.PID.partial`, so that two
+/// processes saving to one path never write into one file (the last rename wins, and each file is whole).
 pub(crate) fn partial_path(path: &Path) -> Result<PathBuf, RecorderError> {
     let name = path
         .file_name()
@@ -49,7 +50,7 @@ pub(crate) fn partial_path(path: &Path) -> Result<PathBuf, RecorderError> {
             path: path.to_owned(),
         })?;
     let mut partial = name.to_owned();
-    partial.push(".partial");
+    partial.push(format!(".{}.partial", std::process::id()));
     Ok(path.with_file_name(partial))
 }
 
@@ -102,7 +103,8 @@ mod tests {
     #[test]
     fn partial_path_is_beside_the_target() {
         let partial = partial_path(Path::new("out/run.rrd")).expect("has a file name");
-        assert_eq!(partial, Path::new("out/run.rrd.partial"));
+        let pid = std::process::id();
+        assert_eq!(partial, Path::new(&format!("out/run.rrd.{pid}.partial")));
         assert!(matches!(
             partial_path(Path::new("/")),
             Err(RecorderError::InvalidSavePath { .. })

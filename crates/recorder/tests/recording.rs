@@ -175,7 +175,8 @@ fn saved_recording_has_the_layout_and_values() {
     assert!(!path.exists(), "the final name appears only when finished");
     let finished = recorder.finish().expect("finish");
     assert_eq!(finished.as_deref(), Some(path.as_path()));
-    assert!(!dir.path().join("run.rrd.partial").exists());
+    let left: Vec<_> = std::fs::read_dir(dir.path()).expect("read dir").collect();
+    assert_eq!(left.len(), 1, "only the finished file: {left:?}");
 
     let msgs = decode_file(&path);
     assert!(
@@ -303,9 +304,10 @@ fn a_dropped_recorder_leaves_no_file() {
         let mut recorder =
             Recorder::open("ekfslam_test", "failed", &Sink::Save(path.clone())).expect("open");
         log_run(&mut recorder);
+        let partial = recorder.partial_path().expect("a file sink").to_path_buf();
         assert!(
-            dir.path().join("failed.rrd.partial").exists(),
-            "written under the temporary name"
+            partial.exists() && partial.to_string_lossy().ends_with(".partial"),
+            "written under the temporary name {partial:?}"
         );
     }
     let left: Vec<_> = std::fs::read_dir(dir.path()).expect("read dir").collect();

@@ -83,6 +83,12 @@ impl Checks {
     }
 }
 
+/// The longest scenario `name` (ASCII): it names output files, and file names are limited to 255 bytes.
+pub const MAX_NAME_LEN: usize = 100;
+
+/// The largest `filter.prior_variance`, m²: σ = 10⁶ m, the largest arena coordinate.
+pub const MAX_PRIOR_VARIANCE: f64 = 1e12;
+
 impl Scenario {
     /// Checks every number's range and the cross-field rules; one [`Violation`] per problem.
     pub fn validate(&self) -> Vec<Violation> {
@@ -99,6 +105,15 @@ impl Scenario {
             c.fail(
                 "name",
                 "must be letters, digits, '-', '_' or '.' (not first): it names output files",
+            );
+        } else if self.name.len() > MAX_NAME_LEN {
+            c.fail(
+                "name",
+                format!(
+                    "has {} characters; at most {MAX_NAME_LEN}: it names output files (`<name>-mc.rrd`), whose \
+                     names the file system limits",
+                    self.name.len()
+                ),
             );
         }
         if self.seed > i64::MAX as u64 {
@@ -245,6 +260,15 @@ impl Filter {
             }
         }
         c.positive("filter.prior_variance", self.prior_variance);
+        if self.prior_variance > MAX_PRIOR_VARIANCE {
+            c.fail(
+                "filter.prior_variance",
+                format!(
+                    "must be <= {MAX_PRIOR_VARIANCE:e} m² (σ = 10⁶ m, the arena limit): beyond, the innovation \
+                     covariance overflows or loses the measurement noise to rounding"
+                ),
+            );
+        }
     }
 }
 
@@ -434,6 +458,25 @@ mod tests {
             laps: 0,
         });
         assert_eq!(assert_schema_keys(&s).len(), 2);
+    }
+
+    /// Issue 14: a 200 000-character `name` validated and then failed on the file name; `prior_variance = 1e300`
+    /// validated and then failed at the first update.
+    #[test]
+    fn a_long_name_and_an_absurd_prior_variance_are_refused_with_their_limit() {
+        let mut s = square();
+        s.name = "a".repeat(200_000);
+        s.filter.prior_variance = 1e300;
+        let v = assert_schema_keys(&s);
+        assert_eq!(v.len(), 2, "{v:#?}");
+        assert!(
+            v[0].message.contains("has 200000 characters; at most 100"),
+            "{v:#?}"
+        );
+        assert!(v[1].message.contains("must be <= 1e12"), "{v:#?}");
+        s.name = "a".repeat(MAX_NAME_LEN);
+        s.filter.prior_variance = MAX_PRIOR_VARIANCE;
+        assert_eq!(s.validate(), vec![]);
     }
 
     #[test]

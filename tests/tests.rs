@@ -10,3 +10,4 @@ mod mc;
 mod noise_bias;
 mod realdata;
 mod recording;
+mod soak;

@@ -70,13 +70,22 @@ fn a_long_loop_closure_run_with_clutter_keeps_its_covariance_sound_and_its_memor
             .unwrap_or_else(|e| panic!("update at step {k}: {e}"));
         if k % CHECK_EVERY == 0 {
             let (asym, min_eig) = symmetry_and_min_eigenvalue(filter.cov());
-            assert!(asym <= 1e-12, "step {k}: Σ asymmetric by {asym:e} of its largest entry");
-            assert!(min_eig >= -1e-12, "step {k}: Σ has eigenvalue {min_eig:e} (relative)");
+            assert!(
+                asym <= 1e-12,
+                "step {k}: Σ asymmetric by {asym:e} of its largest entry"
+            );
+            assert!(
+                min_eig >= -1e-12,
+                "step {k}: Σ has eigenvalue {min_eig:e} (relative)"
+            );
             assert!(filter.cov().iter().all(|v| v.is_finite()), "step {k}");
             rss.extend(rss_bytes().map(|b| (k, b)));
         }
     }
-    assert!(clutter > 10_000, "clutter was present: {clutter} false detections");
+    assert!(
+        clutter > 10_000,
+        "clutter was present: {clutter} false detections"
+    );
     let mut mapped = filter.landmark_ids().to_vec();
     mapped.sort_unstable();
     assert_eq!(
@@ -129,7 +138,10 @@ fn a_long_loop_closure_run_with_clutter_keeps_its_covariance_sound_and_its_memor
         .expect("landmarks.csv")
         .records()
         .count();
-    assert_eq!(landmarks as u64, summary["landmarks_mapped"].as_u64().unwrap());
+    assert_eq!(
+        landmarks as u64,
+        summary["landmarks_mapped"].as_u64().unwrap()
+    );
     let resolved = std::fs::read_to_string(out.join("scenario.toml")).unwrap();
     let back = write(dir.path(), "again.toml", &resolved);
     ok(&ekfslam(dir.path(), &["validate", back.to_str().unwrap()]));

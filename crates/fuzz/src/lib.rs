@@ -46,7 +46,12 @@ pub enum Target {
 }
 
 impl Target {
-    pub const ALL: [Target; 4] = [Target::Scenario, Target::Set, Target::Utias, Target::Freiburg];
+    pub const ALL: [Target; 4] = [
+        Target::Scenario,
+        Target::Set,
+        Target::Utias,
+        Target::Freiburg,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -83,7 +88,10 @@ pub fn fuzz(target: Target, inputs: u64, seed: u64, progress: &mut dyn FnMut(&Re
     let started = Instant::now();
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let mut corpus = seeds(target);
-    let dictionary: Vec<String> = corpus.iter().flat_map(|s| s.lines().map(String::from)).collect();
+    let dictionary: Vec<String> = corpus
+        .iter()
+        .flat_map(|s| s.lines().map(String::from))
+        .collect();
     let mut classes = HashSet::new();
     let mut report = Report::default();
     let quiet = std::panic::take_hook();
@@ -166,7 +174,11 @@ pub fn execute(target: Target, input: &str) -> String {
             match freiburg::parse_sensor_data(sensor, "sensor_data.dat") {
                 Ok(log) => {
                     let unknown = freiburg::ids_without_truth(&log, &world, "world.dat");
-                    let noted = if unknown.is_empty() { "" } else { " (unknown ids noted)" };
+                    let noted = if unknown.is_empty() {
+                        ""
+                    } else {
+                        " (unknown ids noted)"
+                    };
                     format!("ok{noted}")
                 }
                 Err(e) => class("sensor", &e.to_string()),
@@ -228,7 +240,14 @@ fn utias_outcome(input: &str) -> String {
         warnings,
     };
     match utias::replay(&log) {
-        Ok(r) => format!("ok{}", if r.gaps.is_empty() { "" } else { " (gaps noted)" }),
+        Ok(r) => format!(
+            "ok{}",
+            if r.gaps.is_empty() {
+                ""
+            } else {
+                " (gaps noted)"
+            }
+        ),
         Err(e) => class("replay", &e.to_string()),
     }
 }
@@ -262,13 +281,16 @@ fn class(stage: &str, message: &str) -> String {
 /// The valid inputs a campaign starts from.
 pub fn seeds(target: Target) -> Vec<String> {
     match target {
-        Target::Scenario => builtins::SCENARIOS.iter().map(|(_, t)| t.to_string()).collect(),
+        Target::Scenario => builtins::SCENARIOS
+            .iter()
+            .map(|(_, t)| t.to_string())
+            .collect(),
         Target::Set => vec![
             "sensor.fov_deg=90".into(),
             "robot.alphas.1=0.5\u{1f}plan.laps=2".into(),
-            "world.landmarks.count=12\u{1f}world.landmarks.layout=\"ring\"".into(),
+            "world.landmarks.count=12\u{1f}world.landmarks.inset=0.05".into(),
             "filter.variant=\"ukf\"\u{1f}sensor.clutter_rate=2\u{1f}seed=3".into(),
-            "world.obstacles=[{center=[0.2,0.2],radius=0.05}]".into(),
+            "world.obstacles=[{kind=\"circle\",center=[0.25,0.25],radius=0.05}]".into(),
             "plan={kind=\"waypoints\",points=[[0.1,0.1],[0.3,0.2]]}".into(),
         ],
         Target::Utias => vec![utias_seed()],
@@ -280,7 +302,11 @@ pub fn seeds(target: Target) -> Vec<String> {
                     .map(|(_, t)| *t)
                     .unwrap_or_default()
             };
-            let sensor: String = data("sensor_data.dat").lines().take(120).collect::<Vec<_>>().join("\n");
+            let sensor: String = data("sensor_data.dat")
+                .lines()
+                .take(120)
+                .collect::<Vec<_>>()
+                .join("\n");
             vec![format!("{}\u{1f}{sensor}\n", data("world.dat"))]
         }
     }
@@ -308,28 +334,99 @@ fn utias_seed() -> String {
 
 /// Values that have broken parsers and limits before: extremes, non-finite spellings, huge counts.
 const HOSTILE: &[&str] = &[
-    "0", "-0.0", "-1", "1e300", "-1e300", "1e-300", "nan", "inf", "-inf", "NaN", "18446744073709551615",
-    "9223372036854775807", "-9223372036854775808", "4294967295", "1000000000", "1e16", "0.5", "1e9", "\"\"",
-    "[]", "{}", "[1e300, 1e300]", "[0, 0, 0]", "true", "\"x\"", "360", "1e6", "2", "10001", "100000",
+    "0",
+    "-0.0",
+    "-1",
+    "1e300",
+    "-1e300",
+    "1e-300",
+    "nan",
+    "inf",
+    "-inf",
+    "NaN",
+    "18446744073709551615",
+    "9223372036854775807",
+    "-9223372036854775808",
+    "4294967295",
+    "1000000000",
+    "1e16",
+    "0.5",
+    "1e9",
+    "\"\"",
+    "[]",
+    "{}",
+    "[1e300, 1e300]",
+    "[0, 0, 0]",
+    "true",
+    "\"x\"",
+    "360",
+    "1e6",
+    "2",
+    "10001",
+    "100000",
 ];
 
 /// Key paths of the schema and mangled ones, for `--set`.
 const KEYS: &[&str] = &[
-    "name", "seed", "dt", "steps", "noise_free", "world.arena_min", "world.arena_max", "world.obstacles",
-    "world.obstacles.0.radius", "world.landmarks.count", "world.landmarks.layout", "world.landmarks.inset",
-    "world.landmarks.min_separation", "robot.radius", "robot.initial_pose.2", "robot.initial_sigma", "robot.alphas",
-    "robot.alphas.5", "sensor.kind", "sensor.min_range", "sensor.max_range", "sensor.fov_deg", "sensor.sigma_range",
-    "sensor.sigma_range_per_m", "sensor.sigma_bearing_deg", "sensor.p_detect", "sensor.clutter_rate",
-    "sensor.period", "sensor.report_ids", "plan", "plan.kind", "plan.laps", "plan.side", "plan.points",
-    "controller.v_max", "controller.goal_tolerance", "filter.variant", "filter.prior_variance",
-    "filter.landmark_init", "filter.alphas", "filter.sigma_range", "output.correlation_every", "dataset",
-    "dataset.format", "dataset.dir", "a.b.c.d.e.f.g.h.i.j.k.l.m.n.o.p.q", "robot..radius", "robot[1]", ".x",
+    "name",
+    "seed",
+    "dt",
+    "steps",
+    "noise_free",
+    "world.arena_min",
+    "world.arena_max",
+    "world.obstacles",
+    "world.obstacles.0.radius",
+    "world.landmarks.count",
+    "world.landmarks.layout",
+    "world.landmarks.inset",
+    "world.landmarks.min_separation",
+    "robot.radius",
+    "robot.initial_pose.2",
+    "robot.initial_sigma",
+    "robot.alphas",
+    "robot.alphas.5",
+    "sensor.kind",
+    "sensor.min_range",
+    "sensor.max_range",
+    "sensor.fov_deg",
+    "sensor.sigma_range",
+    "sensor.sigma_range_per_m",
+    "sensor.sigma_bearing_deg",
+    "sensor.p_detect",
+    "sensor.clutter_rate",
+    "sensor.period",
+    "sensor.report_ids",
+    "plan",
+    "plan.kind",
+    "plan.laps",
+    "plan.side",
+    "plan.points",
+    "controller.v_max",
+    "controller.goal_tolerance",
+    "filter.variant",
+    "filter.prior_variance",
+    "filter.landmark_init",
+    "filter.alphas",
+    "filter.sigma_range",
+    "output.correlation_every",
+    "dataset",
+    "dataset.format",
+    "dataset.dir",
+    "a.b.c.d.e.f.g.h.i.j.k.l.m.n.o.p.q",
+    "robot..radius",
+    "robot[1]",
+    ".x",
 ];
 
 fn mutate(target: Target, base: &str, dictionary: &[String], rng: &mut ChaCha8Rng) -> String {
     let mut s = base.to_string();
     // Mostly one mutation, so that many inputs stay valid enough to reach the deeper stages.
-    let count = if rng.random_bool(0.6) { 1 } else { rng.random_range(2..=4) };
+    let count = if rng.random_bool(0.6) {
+        1
+    } else {
+        rng.random_range(2..=4)
+    };
     for _ in 0..count {
         s = match (target, rng.random_range(0..12)) {
             (Target::Set, 0..=3) => set_mutation(&s, rng),
@@ -351,7 +448,10 @@ fn mutate(target: Target, base: &str, dictionary: &[String], rng: &mut ChaCha8Rn
             }),
             (_, 5) => edit_lines(&s, rng, |lines, rng| {
                 if lines.len() > 1 {
-                    let (a, b) = (rng.random_range(0..lines.len()), rng.random_range(0..lines.len()));
+                    let (a, b) = (
+                        rng.random_range(0..lines.len()),
+                        rng.random_range(0..lines.len()),
+                    );
                     lines.swap(a, b);
                 }
             }),
@@ -364,7 +464,10 @@ fn mutate(target: Target, base: &str, dictionary: &[String], rng: &mut ChaCha8Rn
             }
             (_, 7) => insert_at_random(&s, HOSTILE[rng.random_range(0..HOSTILE.len())], rng),
             (_, 8) => {
-                let junk = ["\n", "[", "]", "=", "\"", "#", ".", ",", "\t", "-", "\u{0}", "é", "\r", "[[x]]\n", " "];
+                let junk = [
+                    "\n", "[", "]", "=", "\"", "#", ".", ",", "\t", "-", "\u{0}", "é", "\r",
+                    "[[x]]\n", " ",
+                ];
                 insert_at_random(&s, junk[rng.random_range(0..junk.len())], rng)
             }
             (_, 9) => delete_range(&s, rng),
@@ -403,7 +506,11 @@ fn replace_number(s: &str, rng: &mut ChaCha8Rng) -> String {
         return insert_at_random(s, HOSTILE[rng.random_range(0..HOSTILE.len())], rng);
     }
     let start = starts[rng.random_range(0..starts.len())];
-    let start = if start > 0 && bytes[start - 1] == b'-' { start - 1 } else { start };
+    let start = if start > 0 && bytes[start - 1] == b'-' {
+        start - 1
+    } else {
+        start
+    };
     let end = (start + 1..bytes.len())
         .find(|&i| !(bytes[i].is_ascii_digit() || b".eE+-_".contains(&bytes[i])))
         .unwrap_or(bytes.len());
@@ -472,7 +579,10 @@ mod tests {
             assert_eq!(r.inputs, n);
             assert!(r.crashes.is_empty(), "{target:?}: {:?}", r.crashes.first());
             assert!(r.slow.is_empty(), "{target:?}: {:?}", r.slow.first());
-            assert!(r.accepted > 0, "{target:?}: the mutations keep some inputs valid");
+            assert!(
+                r.accepted > 0,
+                "{target:?}: the mutations keep some inputs valid"
+            );
             assert!(r.classes > 10, "{target:?}: {} outcome classes", r.classes);
         }
     }
@@ -487,7 +597,10 @@ mod tests {
         }
         let a = fuzz(Target::Set, 300, 9, &mut |_| {});
         let b = fuzz(Target::Set, 300, 9, &mut |_| {});
-        assert_eq!((a.classes, a.accepted, a.corpus), (b.classes, b.accepted, b.corpus));
+        assert_eq!(
+            (a.classes, a.accepted, a.corpus),
+            (b.classes, b.accepted, b.corpus)
+        );
     }
 
     #[test]

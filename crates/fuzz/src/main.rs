@@ -11,7 +11,9 @@ fn main() -> ExitCode {
         args.iter()
             .position(|a| a == flag)
             .and_then(|i| args.get(i + 1))
-            .map_or(Ok(default), |v| v.parse::<u64>().map_err(|e| format!("{flag} {v}: {e}")))
+            .map_or(Ok(default), |v| {
+                v.parse::<u64>().map_err(|e| format!("{flag} {v}: {e}"))
+            })
     };
     let (inputs, seed) = match (value("--inputs", 1_000_000), value("--seed", 1)) {
         (Ok(n), Ok(s)) => (n, s),
@@ -20,7 +22,10 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let which = args.first().filter(|a| !a.starts_with("--")).map_or("all", String::as_str);
+    let which = args
+        .first()
+        .filter(|a| !a.starts_with("--"))
+        .map_or("all", String::as_str);
     let targets: Vec<Target> = match (which, Target::parse(which)) {
         ("all", _) => Target::ALL.to_vec(),
         (_, Some(t)) => vec![t],
@@ -52,9 +57,17 @@ fn main() -> ExitCode {
             println!("  crash: {message} (input in {path})");
         }
         for (took, input) in &r.slow {
-            println!("  slow: {:.1} s: {:?}", took.as_secs_f64(), input.chars().take(200).collect::<String>());
+            println!(
+                "  slow: {:.1} s: {:?}",
+                took.as_secs_f64(),
+                input.chars().take(200).collect::<String>()
+            );
         }
         failed |= !r.crashes.is_empty() || !r.slow.is_empty();
     }
-    if failed { ExitCode::from(1) } else { ExitCode::SUCCESS }
+    if failed {
+        ExitCode::from(1)
+    } else {
+        ExitCode::SUCCESS
+    }
 }

@@ -181,8 +181,8 @@ pub fn lock_dir(dir: &Path) -> Result<File, OutputError> {
     }
 }
 
-/// The result files of one command, written into its output folder one by one (each whole), in the order given.
-/// The folder stays locked ([`lock_dir`]) while this value lives.
+/// The result files of one command, written into its output folder one by one (each whole), in the order given;
+/// when one cannot be written, those this value already wrote are removed (all or nothing). The folder stays locked ([`lock_dir`]) while this value lives.
 pub struct ResultFiles {
     dir: PathBuf,
     written: Vec<PathBuf>,
@@ -219,10 +219,20 @@ impl ResultFiles {
         f: impl FnOnce(&Path) -> Result<(), OutputError>,
     ) -> Result<(), OutputError> {
         let p = self.dir.join(name);
-        check_target(&p, &self.inputs)?;
-        f(&p)?;
-        self.written.push(p);
-        Ok(())
+        match check_target(&p, &self.inputs).and_then(|()| f(&p)) {
+            Ok(()) => {
+                self.written.push(p);
+                Ok(())
+            }
+            Err(e) => {
+                // All or nothing: a folder with half of a command's results (a full disk after
+                // `scenario.toml`) would pass for a complete one.
+                for w in self.written.drain(..) {
+                    let _ = std::fs::remove_file(w);
+                }
+                Err(e)
+            }
+        }
     }
 
     pub fn text(&mut self, name: &str, text: &str) -> Result<(), OutputError> {
@@ -315,6 +325,20 @@ mod tests {
         );
         drop(first);
         assert!(ResultFiles::create(dir.path()).is_ok());
+    }
+
+    /// Issue 14: on a full disk `run --no-record` failed but left `scenario.toml` behind, a folder that looked like
+    /// results. (The failure here is a missing subfolder, which fails the same write path.)
+    #[test]
+    fn a_failed_result_file_takes_the_command_s_earlier_files_with_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut files = ResultFiles::create(dir.path()).unwrap();
+        files.text("scenario.toml", "x").unwrap();
+        assert!(dir.path().join("scenario.toml").exists());
+        let e = files.text("missing/steps.csv", "y").unwrap_err();
+        assert!(e.to_string().contains("steps.csv"), "{e}");
+        assert!(!dir.path().join("scenario.toml").exists());
+        assert!(files.into_paths().is_empty());
     }
 
     #[test]

@@ -15,6 +15,12 @@ pub enum RecorderError {
     #[error("cannot save a recording to {path:?}: the path has no file name")]
     InvalidSavePath { path: PathBuf },
 
+    /// Renaming the finished recording over a FIFO, a device or a folder would replace it.
+    #[error(
+        "cannot save a recording to {path:?}: it exists and is not a regular file; give a file path"
+    )]
+    NotARegularFile { path: PathBuf },
+
     #[error("could not {action} {path:?}: {source}")]
     Io {
         action: &'static str,

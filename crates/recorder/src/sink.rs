@@ -44,6 +44,11 @@ fn is_executable(path: &Path) -> bool {
 /// The temporary name a `Save` recording is written under, beside the final path: `NAME.PID.partial`, so that two
 /// processes saving to one path never write into one file (the last rename wins, and each file is whole).
 pub(crate) fn partial_path(path: &Path) -> Result<PathBuf, RecorderError> {
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
+        return Err(RecorderError::NotARegularFile {
+            path: path.to_owned(),
+        });
+    }
     let name = path
         .file_name()
         .ok_or_else(|| RecorderError::InvalidSavePath {
@@ -107,7 +112,17 @@ mod tests {
         assert_eq!(partial, Path::new(&format!("out/run.rrd.{pid}.partial")));
         assert!(matches!(
             partial_path(Path::new("/")),
+            Err(RecorderError::NotARegularFile { .. })
+        ));
+        assert!(matches!(
+            partial_path(Path::new("")),
             Err(RecorderError::InvalidSavePath { .. })
+        ));
+        // Issue 14: `--save /dev/full` (as root) replaced the device node with a regular file.
+        #[cfg(unix)]
+        assert!(matches!(
+            partial_path(Path::new("/dev/null")),
+            Err(RecorderError::NotARegularFile { .. })
         ));
     }
 }

@@ -518,7 +518,7 @@ mod tests {
         let path = dir.path().join("zero.toml");
         std::fs::write(&path, zero).unwrap();
         let results = validate(std::slice::from_ref(&path));
-        let e = results[0].1.as_ref().err().expect("refused").to_string();
+        let e = results[0].1.as_ref().expect_err("refused").to_string();
         assert!(
             e.contains("zero.toml: the run fails in its first 20 steps"),
             "{e}"

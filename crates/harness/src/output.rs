@@ -48,10 +48,10 @@ pub struct PartialGuard(PathBuf);
 
 impl Drop for PartialGuard {
     fn drop(&mut self) {
-        if let Ok(mut files) = PARTIAL_FILES.lock() {
-            if let Some(i) = files.iter().rposition(|p| *p == self.0) {
-                files.swap_remove(i);
-            }
+        if let Ok(mut files) = PARTIAL_FILES.lock()
+            && let Some(i) = files.iter().rposition(|p| *p == self.0)
+        {
+            files.swap_remove(i);
         }
     }
 }

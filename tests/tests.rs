@@ -4,8 +4,10 @@ mod util;
 
 mod cli;
 mod datasets;
+mod hostile;
 mod installed;
 mod mc;
 mod noise_bias;
 mod realdata;
 mod recording;
+mod soak;

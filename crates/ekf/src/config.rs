@@ -144,10 +144,34 @@ pub enum LandmarkInit {
     Prior { variance: Real },
 }
 
-/// How observations are matched to landmarks. Only known ids for now; nearest neighbour and JCBB come later.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// How observations are matched to landmarks.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Association {
+    /// By the id each observation carries; an observation without id is rejected. No landmark management.
     KnownIds,
+    /// Without ids (any id given is ignored): each scan is associated by [`crate::association`] (NN, GNN or JCBB)
+    /// and the map is managed by [`crate::landmarks`] (tentative, confirmed, removed). Only the standard
+    /// [`crate::EkfSlam`] offers it; [`crate::build_filter`] refuses it for the other variants.
+    Anonymous(AnonymousAssociation),
+}
+
+/// The settings of association without ids.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AnonymousAssociation {
+    pub association: crate::association::AssociationConfig,
+    pub management: crate::landmarks::ManagementConfig,
+    /// Where the filter expects to see the landmarks it maps, for their quality score.
+    pub view: ViewLimits,
+}
+
+/// The part of the sensor's view in which a mapped landmark is expected to be seen: predicted range in
+/// `[min_range, max_range]` and bearing within `fov / 2` of the heading (radians). Give limits shrunk by a margin
+/// (the harness uses 10 %), so that a landmark at the edge is not called missed when the estimate is slightly off.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ViewLimits {
+    pub min_range: Real,
+    pub max_range: Real,
+    pub fov: Real,
 }
 
 /// Everything that selects the filter's behaviour.

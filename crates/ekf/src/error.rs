@@ -72,6 +72,15 @@ pub enum FilterError {
         expected: usize,
         found: usize,
     },
+    /// Association without ids failed (a non-positive-definite innovation covariance, a non-finite value).
+    #[error("step {step}: data association failed: {source}")]
+    Association {
+        step: u64,
+        source: crate::association::AssociationError,
+    },
+    /// The landmark-management thresholds are invalid, or its bookkeeping broke (a bug, reported).
+    #[error("landmark management: {0}")]
+    Management(#[from] crate::landmarks::ManagementError),
     /// A statistic needs the inverse of a covariance that is not positive definite.
     #[error("{what}: covariance is not positive definite")]
     SingularCovariance { what: &'static str },

@@ -17,11 +17,13 @@ use crate::{
 #[derive(Clone, Debug)]
 pub struct EkfSlam {
     config: FilterConfig,
-    mean: DVector<Real>,
-    cov: DMatrix<Real>,
-    ids: Vec<u64>,
-    slots: HashMap<u64, usize>,
+    pub(crate) mean: DVector<Real>,
+    pub(crate) cov: DMatrix<Real>,
+    pub(crate) ids: Vec<u64>,
+    pub(crate) slots: HashMap<u64, usize>,
     step: u64,
+    /// Association without ids and landmark management, when configured.
+    pub(crate) anonymous: Option<crate::anonymous::Anonymous>,
 }
 
 /// Where the measurement Jacobians of an update are evaluated. Predicted measurements, innovations and means
@@ -141,6 +143,10 @@ impl EkfSlam {
             wrap_angle(initial_pose.z),
         ]);
         let cov = DMatrix::from_column_slice(3, 3, initial_cov.as_slice());
+        let anonymous = match config.association {
+            crate::Association::KnownIds => None,
+            crate::Association::Anonymous(a) => Some(crate::anonymous::Anonymous::new(&a)?),
+        };
         Ok(Self {
             config,
             mean,
@@ -148,6 +154,7 @@ impl EkfSlam {
             ids: Vec::new(),
             slots: HashMap::new(),
             step: 0,
+            anonymous,
         })
     }
 
@@ -167,11 +174,19 @@ impl EkfSlam {
         self.predict_with(u, MotionLinearisation::At(*true_pose))
     }
 
-    /// Correction with the observations of one time step (known ids). Re-observed landmarks correct the state
-    /// (sequentially or stacked, per the configuration), then landmarks seen for the first time are added.
-    /// Anonymous observations and repeats of an id within the step are rejected and reported.
-    /// On error the state is unchanged.
+    /// Correction with the observations of one time step. Re-observed landmarks correct the state (sequentially
+    /// or stacked, per the configuration), then landmarks seen for the first time are added.
+    ///
+    /// With known ids, anonymous observations and repeats of an id within the step are rejected and reported.
+    /// With [`crate::Association::Anonymous`] the ids are ignored: the filter associates the scan itself, then
+    /// confirms and removes landmarks (module `anonymous`), and reports each decision in
+    /// [`UpdateReport::association`]. On error the state is unchanged.
     pub fn update(&mut self, obs: &[Observation]) -> Result<UpdateReport, FilterError> {
+        if let Some(mut anon) = self.anonymous.take() {
+            let report = self.update_anonymous(&mut anon, obs);
+            self.anonymous = Some(anon);
+            return report;
+        }
         self.update_with(obs, Linearisation::Estimate)
     }
 
@@ -223,6 +238,16 @@ impl EkfSlam {
             self.mean.fixed_rows::<2>(col).into_owned(),
             self.cov.fixed_view::<2, 2>(col, col).into_owned(),
         ))
+    }
+
+    /// Where a mapped landmark stands: confirmed with known ids, tentative or confirmed without (`None`: not
+    /// mapped).
+    pub fn landmark_status(&self, id: u64) -> Option<crate::LandmarkStatus> {
+        let slot = *self.slots.get(&id)?;
+        match &self.anonymous {
+            None => Some(crate::LandmarkStatus::Confirmed),
+            Some(anon) => anon.status(slot),
+        }
     }
 
     pub fn mean(&self) -> &DVector<Real> {

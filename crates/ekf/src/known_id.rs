@@ -114,6 +114,7 @@ pub(crate) fn report(
         observations,
         stacked_nis: if stacked_dof > 0 { stacked_nis } else { None },
         stacked_dof,
+        association: None,
         rejected: outcomes
             .iter()
             .filter(|o| matches!(o, Outcome::Rejected(_)))

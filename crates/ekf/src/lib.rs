@@ -19,6 +19,7 @@
 //!   [`UkfSlam`] (unscented).
 //! - [`nees`]: NEES/NIS statistics and their chi-square bounds.
 
+mod anonymous;
 pub mod association;
 mod config;
 mod correction;
@@ -40,8 +41,8 @@ mod ukf;
 mod variant;
 
 pub use config::{
-    Association, Control, CovarianceUpdate, FilterConfig, LandmarkInit, Measurement,
-    MeasurementNoise, MotionNoise, Observation, UpdateMode,
+    AnonymousAssociation, Association, Control, CovarianceUpdate, FilterConfig, LandmarkInit,
+    Measurement, MeasurementNoise, MotionNoise, Observation, UpdateMode, ViewLimits,
 };
 pub use eif::EifSlam;
 pub use error::FilterError;
@@ -50,7 +51,10 @@ pub use filter::EkfSlam;
 pub use ideal::IdealEkf;
 pub use iekf::IekfSlam;
 pub use oc::OcEkf;
-pub use report::{ObservationReport, Outcome, RejectReason, UpdateReport};
+pub use report::{
+    AssociationDecision, AssociationReport, LandmarkStatus, ObservationReport, Outcome,
+    RejectReason, UpdateReport,
+};
 pub use ukf::UkfSlam;
 pub use variant::{FilterKind, ParseFilterKindError, SlamFilter, TruthHint, build_filter};
 

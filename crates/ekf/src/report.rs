@@ -1,5 +1,6 @@
 //! What an update did with each observation.
 
+use crate::association::{AssociationStats, Rejection};
 use crate::{Matrix2, Real, Vector2};
 
 /// Why an observation was not used.
@@ -9,6 +10,8 @@ pub enum RejectReason {
     NoId,
     /// A second observation of the same landmark in one update; the first one is used.
     DuplicateInStep,
+    /// Association without ids left it unpaired and too close to a mapped landmark to start a new one.
+    Association(Rejection),
 }
 
 /// What happened to one observation.
@@ -49,4 +52,48 @@ pub struct UpdateReport {
     pub rejected: usize,
     /// Number of landmarks added to the state.
     pub initialised: usize,
+    /// What association without ids decided (`None` with known ids).
+    pub association: Option<AssociationReport>,
+}
+
+/// Where a landmark of the map stands after a scan (association without ids).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LandmarkStatus {
+    /// Not yet seen often enough to count as a landmark (it is in the state all the same).
+    Tentative,
+    Confirmed,
+    /// Removed from the state at the end of this scan (a tentative that could no longer be confirmed, or a
+    /// confirmed landmark missed too often where it should have been seen).
+    Removed,
+}
+
+/// What association without ids decided for one observation. Landmarks are named by the ids the filter gives
+/// them (0, 1, ... in order of creation, never reused), which are what [`crate::SlamFilter::landmark_ids`] lists.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum AssociationDecision {
+    /// Paired with a mapped landmark (which corrected the state); `d2` is the pair's `nu^T S^-1 nu`.
+    Paired {
+        landmark: u64,
+        d2: Real,
+        status: LandmarkStatus,
+    },
+    /// Started a new landmark (tentative, or confirmed at once when one sighting confirms).
+    New {
+        landmark: u64,
+        status: LandmarkStatus,
+    },
+    Rejected(Rejection),
+}
+
+/// The association of one scan without ids.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AssociationReport {
+    /// One per observation, in the order given.
+    pub decisions: Vec<AssociationDecision>,
+    /// The work the association did (JCBB's node count and whether its budget ran out).
+    pub stats: AssociationStats,
+    /// Landmarks confirmed at the end of this scan.
+    pub confirmed: Vec<u64>,
+    /// Landmarks removed at the end of this scan.
+    pub removed: Vec<u64>,
 }

@@ -7,8 +7,9 @@ use std::collections::HashMap;
 
 use crate::UkfSlam;
 use crate::{
-    Control, DMatrix, DVector, EifSlam, EkfSlam, FejEkf, FilterConfig, FilterError, IdealEkf,
-    IekfSlam, Matrix2, Matrix3, Observation, OcEkf, Real, UpdateReport, Vector2, Vector3,
+    Association, Control, DMatrix, DVector, EifSlam, EkfSlam, FejEkf, FilterConfig, FilterError,
+    IdealEkf, IekfSlam, LandmarkStatus, Matrix2, Matrix3, Observation, OcEkf, Real, UpdateReport,
+    Vector2, Vector3,
 };
 
 /// The true state handed to the ideal EKF (a reference, not a usable filter), through
@@ -49,6 +50,11 @@ pub trait SlamFilter: Send {
     /// Landmark ids in slot order.
     fn landmark_ids(&self) -> &[u64];
     fn landmark(&self, id: u64) -> Option<(Vector2<Real>, Matrix2<Real>)>;
+    /// Where a mapped landmark stands: always confirmed with known ids; tentative or confirmed when the filter
+    /// associates without ids. `None` when `id` is not mapped.
+    fn landmark_status(&self, id: u64) -> Option<LandmarkStatus> {
+        self.landmark(id).map(|_| LandmarkStatus::Confirmed)
+    }
     fn mean(&self) -> &DVector<Real>;
     fn cov(&self) -> &DMatrix<Real>;
 }
@@ -145,6 +151,9 @@ impl SlamFilter for EkfSlam {
     }
     fn landmark(&self, id: u64) -> Option<(Vector2<Real>, Matrix2<Real>)> {
         EkfSlam::landmark(self, id)
+    }
+    fn landmark_status(&self, id: u64) -> Option<LandmarkStatus> {
+        EkfSlam::landmark_status(self, id)
     }
     fn mean(&self) -> &DVector<Real> {
         EkfSlam::mean(self)
@@ -245,6 +254,12 @@ pub fn build_filter(
     initial_cov: Matrix3<Real>,
     config: FilterConfig,
 ) -> Result<Box<dyn SlamFilter>, FilterError> {
+    if kind != FilterKind::Standard && matches!(config.association, Association::Anonymous(_)) {
+        return Err(FilterError::UnsupportedConfig {
+            filter: kind.name(),
+            what: "association without ids (only the standard \"ekf\" variant associates and manages landmarks)",
+        });
+    }
     match kind {
         FilterKind::Standard => Ok(Box::new(EkfSlam::new(initial_pose, initial_cov, config)?)),
         FilterKind::Ideal => Ok(Box::new(IdealEkf::new(initial_pose, initial_cov, config)?)),

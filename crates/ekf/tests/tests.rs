@@ -1,5 +1,6 @@
 //! The integration tests of ekfslam-ekf, one binary.
 
+mod anonymous;
 mod arc_to_odometry;
 mod association;
 mod closed_form;

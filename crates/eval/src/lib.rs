@@ -5,6 +5,8 @@
 //! What lives where:
 //! - [`align`] — least-squares SE(2) alignment of corresponding points (closed form, no scale), and a robust
 //!   variant that leaves out pairs far above the median residual and refits to a fixed point.
+//! - [`association`] — scoring data association against truth labels: correct and wrong pairings, clutter
+//!   accepted, missed re-observations, duplicate and spurious landmarks.
 //! - [`ate`] — absolute trajectory error (position and wrapped-heading RMSE), raw and aligned.
 //! - [`gospa`] — the GOSPA metric (α = 2) between a true and an estimated point set, split into
 //!   localisation, missed and false parts, with the optimal assignment by Kuhn–Munkres.
@@ -21,6 +23,7 @@
 //! Every function validates its input and returns an [`EvalError`] naming what is wrong, never panics.
 
 pub mod align;
+pub mod association;
 pub mod ate;
 pub mod calibrate;
 mod error;

@@ -139,6 +139,8 @@ pub struct TimingReport {
     /// The same plus the Rerun recording, seconds.
     pub step_s_with_recording: f64,
     pub recording_enabled: bool,
+    /// `filter.update` (association, correction, landmark management) per step with observations, seconds.
+    pub update_s_per_scan: Option<f64>,
     pub version: &'static str,
 }
 
@@ -149,6 +151,7 @@ impl TimingReport {
             steps: t.steps,
             step_s_without_recording: t.compute.as_secs_f64() / n,
             step_s_with_recording: (t.compute + t.recording).as_secs_f64() / n,
+            update_s_per_scan: (t.scans > 0).then(|| t.update.as_secs_f64() / t.scans as f64),
             recording_enabled: recording,
             version: VERSION,
         }
@@ -309,6 +312,48 @@ pub fn format_summary(s: &Summary, t: &TimingReport) -> String {
         t_.observations_rejected.to_string(),
     );
     line("steps with a bump", t_.bumps.to_string());
+    if let Some(a) = &t_.association {
+        line(
+            "association",
+            format!(
+                "{}: {} correct, {} wrong ({} per 1000 obs.), {} missed re-obs.",
+                a.method,
+                a.pairings_correct,
+                a.pairings_wrong,
+                a.wrong_per_1000.map_or("—".into(), |w| format!("{w:.2}")),
+                a.missed_reobservations
+            ),
+        );
+        line(
+            "clutter / map faults",
+            format!(
+                "{} clutter accepted, {} spurious ({} confirmed in the run), {} duplicate",
+                a.clutter_accepted, a.spurious_landmarks, a.spurious_confirmed, a.duplicate_landmarks
+            ),
+        );
+        line(
+            "GOSPA (c, p)",
+            match (a.gospa, a.gospa_localisation, a.gospa_missed, a.gospa_false) {
+                (Some(g), Some(l), Some(m), Some(fa)) => format!(
+                    "{g:.4} (c {} m, p {}; loc {l:.4} + missed {m:.4} + false {fa:.4})",
+                    a.gospa_cutoff, a.gospa_order
+                ),
+                _ => "—".into(),
+            },
+        );
+        if a.jcbb_nodes_max > 0 {
+            line(
+                "JCBB nodes",
+                format!(
+                    "at most {} per scan; budget ran out in {} scan(s)",
+                    a.jcbb_nodes_max, a.jcbb_budget_exhausted_scans
+                ),
+            );
+        }
+    }
+    if let Some(u) = t.update_s_per_scan {
+        line("filter update per scan", format!("{:.3} ms", 1e3 * u));
+    }
     if t_.map_nees_failures + t_.nis_failures > 0 {
         line(
             "failed factorisations",

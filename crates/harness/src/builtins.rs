@@ -13,6 +13,10 @@ pub const SCENARIOS: &[(&str, &str)] = &[
         include_str!("../../../scenarios/loop_closure.toml"),
     ),
     ("freiburg", include_str!("../../../scenarios/freiburg.toml")),
+    (
+        "association_demo",
+        include_str!("../../../scenarios/association_demo.toml"),
+    ),
 ];
 
 /// The data files built-ins refer to, by their path relative to the built-ins' folder.

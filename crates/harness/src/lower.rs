@@ -108,6 +108,8 @@ pub struct UtiasSetup {
 pub struct FilterSetup {
     pub kind: ekf::FilterKind,
     pub config: ekf::FilterConfig,
+    /// `filter.association` as written (`known_ids`, `nn`, `gnn`, `jcbb`), for the reports.
+    pub association_name: String,
     /// μ0 `[x, y, θ]` (radians); a source that knows the start (a log's first true pose) may replace it.
     pub initial_pose: [f64; 3],
     /// Σ0 of the robot (θ in rad²).
@@ -144,7 +146,7 @@ impl AssumedSensorNoise {
 }
 
 /// What is recorded besides the results.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct OutputOptions {
     /// Log the state correlation matrix every this many steps (0: never).
     pub correlation_every: u64,
@@ -152,6 +154,8 @@ pub struct OutputOptions {
     pub loop_closure_gap: u64,
     /// Compute the joint map NEES every this many steps (0: never).
     pub map_nees_every: u64,
+    /// GOSPA's cut-off c (metres) and order p (α = 2).
+    pub gospa: ekfslam_eval::gospa::GospaParams,
 }
 
 /// A scenario that cannot be lowered (after validation, only an embedded data file that does not exist).
@@ -216,6 +220,10 @@ pub fn lower(s: &Scenario) -> Result<RunConfig, LowerError> {
             correlation_every: s.output.correlation_every,
             loop_closure_gap: s.output.loop_closure_gap,
             map_nees_every: s.output.map_nees_every,
+            gospa: ekfslam_eval::gospa::GospaParams {
+                cutoff: s.output.gospa_cutoff,
+                order: s.output.gospa_order,
+            },
         },
         scenario_toml: s.to_toml(),
         warnings,
@@ -355,9 +363,7 @@ fn filter_setup(s: &Scenario) -> Result<FilterSetup, LowerError> {
                 variance: f.prior_variance,
             },
         },
-        association: match f.association {
-            scenario::Association::KnownIds => ekf::Association::KnownIds,
-        },
+        association: association(s),
     };
     let sigma0 = diag_cov(f.initial_sigma.unwrap_or(s.robot.initial_sigma));
     Ok(FilterSetup {
@@ -371,8 +377,43 @@ fn filter_setup(s: &Scenario) -> Result<FilterSetup, LowerError> {
             scenario::Variant::Eif => ekf::FilterKind::Eif,
         },
         config,
+        association_name: match f.association {
+            scenario::Association::KnownIds => "known_ids",
+            scenario::Association::Nn => "nn",
+            scenario::Association::Gnn => "gnn",
+            scenario::Association::Jcbb => "jcbb",
+        }
+        .to_string(),
         initial_pose: pose_rad(s.robot.initial_pose),
         initial_cov: Matrix3::from_fn(|i, j| sigma0[i][j]),
+    })
+}
+
+/// The filter's association. Without ids, the landmarks it expects to see (for their quality score) are those it
+/// predicts inside the sensor's view shrunk by 10 % (range limits and field of view; for a data set, as
+/// `[sensor]` gives them), so that one at the edge is not called missed when the estimate is slightly off.
+fn association(s: &Scenario) -> ekf::Association {
+    let f = &s.filter;
+    let method = match f.association {
+        scenario::Association::KnownIds => return ekf::Association::KnownIds,
+        scenario::Association::Nn => ekf::association::Method::NearestNeighbour,
+        scenario::Association::Gnn => ekf::association::Method::GlobalNearestNeighbour,
+        scenario::Association::Jcbb => ekf::association::Method::Jcbb,
+    };
+    const MARGIN: f64 = 0.1;
+    ekf::Association::Anonymous(ekf::AnonymousAssociation {
+        association: ekf::association::AssociationConfig {
+            method,
+            alpha: f.association_alpha,
+            new_landmark_alpha: f.new_landmark_alpha,
+            jcbb_node_budget: f.jcbb_node_budget,
+        },
+        management: f.management(),
+        view: ekf::ViewLimits {
+            min_range: s.sensor.min_range * (1.0 + MARGIN),
+            max_range: s.sensor.max_range * (1.0 - MARGIN),
+            fov: (s.sensor.fov_deg * (1.0 - MARGIN)).to_radians(),
+        },
     })
 }
 

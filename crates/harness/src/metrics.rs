@@ -5,7 +5,9 @@
 use std::collections::BTreeMap;
 
 use ekfslam_ekf as ekf;
-use nalgebra::{Matrix2, Vector2, Vector3};
+use ekfslam_eval::association::{Fate, Label, Scorer};
+use ekfslam_eval::gospa::{GospaParams, gospa};
+use nalgebra::{DMatrix, DVector, Matrix2, Vector2, Vector3};
 use serde::Serialize;
 
 /// Root mean square; `None` for no values.
@@ -57,6 +59,28 @@ pub struct StepRow {
     pub bumped: bool,
     /// The controller gave up an unreachable waypoint in this step.
     pub gave_up: bool,
+    /// Association scored against the truth labels (`ekfslam_eval::association`): observations of true
+    /// landmarks, correct and wrong pairings, clutter paired or made a landmark, re-observations of a mapped
+    /// landmark that were rejected.
+    pub landmark_observations: usize,
+    pub pairings_correct: usize,
+    pub pairings_wrong: usize,
+    pub clutter_accepted: usize,
+    pub missed_reobservations: usize,
+    /// Confirmed landmarks beyond the first with the same true origin, and confirmed from clutter, after the step.
+    pub duplicate_landmarks: usize,
+    pub spurious_landmarks: usize,
+    /// Tentative landmarks in the state after the step (association without ids).
+    pub tentative_landmarks: usize,
+    /// GOSPA (α = 2, `output.gospa_cutoff`, `output.gospa_order`) between the confirmed map and the true
+    /// landmarks seen so far, and its parts in p-th power units (localisation + missed + false = gospa^p).
+    pub gospa: Option<f64>,
+    pub gospa_localisation: Option<f64>,
+    pub gospa_missed: Option<f64>,
+    pub gospa_false: Option<f64>,
+    /// JCBB's search-tree nodes in this scan, and whether its node budget ran out.
+    pub jcbb_nodes: u64,
+    pub jcbb_budget_exhausted: bool,
 }
 
 impl StepRow {
@@ -112,6 +136,39 @@ pub struct Totals {
     pub frame: crate::landmarks::FrameScores,
     /// The per-landmark report (also `landmarks.csv`).
     pub landmark_report: Vec<crate::landmarks::LandmarkRow>,
+    /// Data association scored against the truth labels (present when the source has labels).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub association: Option<AssociationTotals>,
+}
+
+/// A run's association score (`summary.json` → `association`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct AssociationTotals {
+    /// `known_ids`, `nn`, `gnn` or `jcbb`.
+    pub method: String,
+    pub landmark_observations: usize,
+    pub pairings_correct: usize,
+    pub pairings_wrong: usize,
+    /// Wrong pairings per 1000 observations of true landmarks.
+    pub wrong_per_1000: Option<f64>,
+    pub clutter_accepted: usize,
+    pub missed_reobservations: usize,
+    /// In the final map.
+    pub duplicate_landmarks: usize,
+    /// In the final map.
+    pub spurious_landmarks: usize,
+    /// Landmarks confirmed from clutter at any time of the run (removed later or not).
+    pub spurious_confirmed: usize,
+    /// Final GOSPA and its parts (p-th power units), with c and p.
+    pub gospa: Option<f64>,
+    pub gospa_localisation: Option<f64>,
+    pub gospa_missed: Option<f64>,
+    pub gospa_false: Option<f64>,
+    pub gospa_cutoff: f64,
+    pub gospa_order: f64,
+    /// JCBB: the most nodes one scan visited, and the scans whose node budget ran out.
+    pub jcbb_nodes_max: u64,
+    pub jcbb_budget_exhausted_scans: usize,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -142,10 +199,60 @@ pub struct Metrics {
     map_nees_every: u64,
     /// Per landmark: re-observations used, the sum of their NIS values, how many had one.
     per_landmark: BTreeMap<u64, (usize, f64, usize)>,
+    /// The filter associates without ids: its landmark ids are its own, and reach the truth through the origin
+    /// the scorer recorded (the label of the observation that started the landmark).
+    anonymous: bool,
+    scorer: Scorer,
+    /// True landmarks detected so far (by the labels): the set GOSPA compares the map with.
+    seen_truth: std::collections::BTreeSet<u64>,
+    gospa: GospaParams,
+    method: String,
+    labelled: bool,
+}
+
+/// How a sighting's truth label reads for scoring: the simulator's source, else the data set's id.
+pub fn label(truth: Option<ekfslam_sim::DetectionSource>, id: Option<u64>) -> Label {
+    match (truth, id) {
+        (Some(ekfslam_sim::DetectionSource::Landmark(t)), _) => Label::Landmark(u64::from(t)),
+        (Some(ekfslam_sim::DetectionSource::Clutter), _) => Label::Clutter,
+        (None, Some(id)) => Label::Landmark(id),
+        (None, None) => Label::Unknown,
+    }
+}
+
+/// Each observation's fate as the scorer reads it, from the update's report.
+fn fates(report: &ekf::UpdateReport) -> Vec<Fate> {
+    match &report.association {
+        Some(a) => a
+            .decisions
+            .iter()
+            .map(|d| match *d {
+                ekf::AssociationDecision::Paired { landmark, .. } => Fate::Paired(landmark),
+                ekf::AssociationDecision::New { landmark, .. } => Fate::New(landmark),
+                ekf::AssociationDecision::Rejected(_) => Fate::Rejected,
+            })
+            .collect(),
+        None => report
+            .observations
+            .iter()
+            .map(|o| match (o.outcome, o.id) {
+                (ekf::Outcome::Updated, Some(id)) => Fate::Paired(id),
+                (ekf::Outcome::Initialised, Some(id)) => Fate::New(id),
+                _ => Fate::Rejected,
+            })
+            .collect(),
+    }
 }
 
 impl Metrics {
-    pub fn new(truth: BTreeMap<u64, [f64; 2]>, map_nees_every: u64) -> Self {
+    /// `association` names the method (`known_ids`, …); `anonymous` says the filter's ids are its own.
+    pub fn new(
+        truth: BTreeMap<u64, [f64; 2]>,
+        map_nees_every: u64,
+        gospa: GospaParams,
+        association: &str,
+        anonymous: bool,
+    ) -> Self {
         Self {
             truth,
             map_nees_every,
@@ -153,7 +260,46 @@ impl Metrics {
             nis_sum: 0.0,
             nis_count: 0,
             per_landmark: BTreeMap::new(),
+            anonymous,
+            scorer: Scorer::new(),
+            seen_truth: Default::default(),
+            gospa,
+            method: association.to_string(),
+            labelled: false,
         }
+    }
+
+    /// The true position of the filter's landmark `id`, when known.
+    fn true_position(&self, id: u64) -> Option<[f64; 2]> {
+        if !self.anonymous {
+            return self.truth.get(&id).copied();
+        }
+        match self.scorer.origin(id)? {
+            Label::Landmark(t) => self.truth.get(&t).copied(),
+            Label::Clutter | Label::Unknown => None,
+        }
+    }
+
+    /// The filter's confirmed landmarks.
+    fn confirmed(filter: &dyn ekf::SlamFilter) -> Vec<u64> {
+        filter
+            .landmark_ids()
+            .iter()
+            .copied()
+            .filter(|&id| filter.landmark_status(id) == Some(ekf::LandmarkStatus::Confirmed))
+            .collect()
+    }
+
+    /// GOSPA between the confirmed map and the true landmarks seen so far.
+    fn gospa(&self, filter: &dyn ekf::SlamFilter) -> Option<ekfslam_eval::gospa::Gospa> {
+        let truth: Vec<[f64; 2]> = (self.seen_truth.iter())
+            .filter_map(|t| self.truth.get(t).copied())
+            .collect();
+        let estimate: Vec<[f64; 2]> = Self::confirmed(filter)
+            .iter()
+            .filter_map(|&id| filter.landmark(id).map(|(m, _)| [m[0], m[1]]))
+            .collect();
+        gospa(&truth, &estimate, self.gospa).ok()
     }
 
     /// Records the state after step `k` (k = 0: the prior) and returns its row.
@@ -164,8 +310,32 @@ impl Metrics {
         filter: &dyn ekf::SlamFilter,
         true_pose: Option<[f64; 3]>,
         report: Option<&ekf::UpdateReport>,
+        labels: &[Label],
         flags: &Flags,
     ) -> Result<StepRow, ekf::FilterError> {
+        // Scored first: the map metrics below reach the truth through the origins it records.
+        let mut score = ekfslam_eval::association::ScanScore::default();
+        let (mut jcbb_nodes, mut jcbb_budget_exhausted) = (0, false);
+        if let Some(r) = report {
+            let removed = r.association.as_ref().map_or(&[][..], |a| &a.removed[..]);
+            let pairs: Vec<(Label, Fate)> = labels.iter().copied().zip(fates(r)).collect();
+            score = self.scorer.scan(&pairs, removed);
+            if let Some(a) = &r.association {
+                jcbb_nodes = a.stats.jcbb_nodes;
+                jcbb_budget_exhausted = a.stats.budget_exhausted;
+            }
+        }
+        for l in labels {
+            self.labelled |= *l != Label::Unknown;
+            if let Label::Landmark(t) = l {
+                self.seen_truth.insert(*t);
+            }
+        }
+        let map_score = self.scorer.map(&Self::confirmed(filter));
+        let tentative_landmarks = (filter.landmark_ids().iter())
+            .filter(|&&id| filter.landmark_status(id) == Some(ekf::LandmarkStatus::Tentative))
+            .count();
+        let g = self.gospa(filter);
         let est = filter.pose();
         let cov = filter.pose_cov();
         let (mut pose_nees, mut position_nees, mut position_error, mut heading_error) =
@@ -236,14 +406,51 @@ impl Metrics {
             rejected,
             bumped: flags.bumped,
             gave_up: flags.gave_up,
+            landmark_observations: score.landmark_observations,
+            pairings_correct: score.correct,
+            pairings_wrong: score.wrong,
+            clutter_accepted: score.clutter_accepted,
+            missed_reobservations: score.missed,
+            duplicate_landmarks: map_score.duplicates,
+            spurious_landmarks: map_score.spurious,
+            tentative_landmarks,
+            gospa: g.as_ref().map(|g| g.total),
+            gospa_localisation: g.as_ref().map(|g| g.localisation),
+            gospa_missed: g.as_ref().map(|g| g.missed),
+            gospa_false: g.as_ref().map(|g| g.false_targets),
+            jcbb_nodes,
+            jcbb_budget_exhausted,
         };
         self.rows.push(row.clone());
         Ok(row)
     }
 
-    /// Joint map NEES over the mapped landmarks (2L dof), when the truth of every one is known.
+    /// Joint map NEES over the mapped landmarks (2L dof), when the truth of every one is known. Without ids,
+    /// over the landmarks whose origin is a true landmark (the marginal of the pose and those slots: clutter-made
+    /// slots have no truth to compare with).
     fn map_nees(&self, filter: &dyn ekf::SlamFilter) -> (Option<f64>, usize) {
         let ids = filter.landmark_ids();
+        if self.anonymous {
+            let (slots, truth): (Vec<usize>, Vec<Vector2<f64>>) = (ids.iter().enumerate())
+                .filter_map(|(slot, &id)| {
+                    self.true_position(id)
+                        .map(|p| (slot, Vector2::new(p[0], p[1])))
+                })
+                .unzip();
+            if slots.is_empty() {
+                return (None, 0);
+            }
+            let rows: Vec<usize> = (0..3)
+                .chain(slots.iter().flat_map(|s| [3 + 2 * s, 4 + 2 * s]))
+                .collect();
+            let (mean, cov) = (filter.mean(), filter.cov());
+            let sub_mean = DVector::from_fn(rows.len(), |i, _| mean[rows[i]]);
+            let sub_cov = DMatrix::from_fn(rows.len(), rows.len(), |i, j| cov[(rows[i], rows[j])]);
+            return (
+                ekf::nees::map_nees(&sub_mean, &sub_cov, &truth).ok(),
+                2 * slots.len(),
+            );
+        }
         let truth: Option<Vec<Vector2<f64>>> = ids
             .iter()
             .map(|id| self.truth.get(id).map(|p| Vector2::new(p[0], p[1])))
@@ -257,8 +464,42 @@ impl Metrics {
         }
     }
 
+    /// The run's association score, when the source labels its observations.
+    fn association_totals(&mut self, filter: &dyn ekf::SlamFilter) -> Option<AssociationTotals> {
+        if !self.labelled {
+            return None;
+        }
+        let rows = &self.rows[1.min(self.rows.len())..];
+        let sum = |f: fn(&StepRow) -> usize| rows.iter().map(f).sum::<usize>();
+        let landmark_observations = sum(|r| r.landmark_observations);
+        let wrong = sum(|r| r.pairings_wrong);
+        let last = rows.last();
+        Some(AssociationTotals {
+            method: self.method.clone(),
+            landmark_observations,
+            pairings_correct: sum(|r| r.pairings_correct),
+            pairings_wrong: wrong,
+            wrong_per_1000: (landmark_observations > 0)
+                .then(|| 1000.0 * wrong as f64 / landmark_observations as f64),
+            clutter_accepted: sum(|r| r.clutter_accepted),
+            missed_reobservations: sum(|r| r.missed_reobservations),
+            duplicate_landmarks: self.scorer.map(&Self::confirmed(filter)).duplicates,
+            spurious_landmarks: last.map_or(0, |r| r.spurious_landmarks),
+            spurious_confirmed: self.scorer.spurious_ever(),
+            gospa: last.and_then(|r| r.gospa),
+            gospa_localisation: last.and_then(|r| r.gospa_localisation),
+            gospa_missed: last.and_then(|r| r.gospa_missed),
+            gospa_false: last.and_then(|r| r.gospa_false),
+            gospa_cutoff: self.gospa.cutoff,
+            gospa_order: self.gospa.order,
+            jcbb_nodes_max: rows.iter().map(|r| r.jcbb_nodes).max().unwrap_or(0),
+            jcbb_budget_exhausted_scans: rows.iter().filter(|r| r.jcbb_budget_exhausted).count(),
+        })
+    }
+
     /// Computes the end-of-run numbers from the final state.
-    pub fn finish(self, filter: &dyn ekf::SlamFilter) -> RunMetrics {
+    pub fn finish(mut self, filter: &dyn ekf::SlamFilter) -> RunMetrics {
+        let association = self.association_totals(filter);
         let rows = &self.rows[1.min(self.rows.len())..];
         let mut landmarks = Vec::new();
         let mut report = Vec::new();
@@ -267,7 +508,8 @@ impl Metrics {
             let Some((m, c)) = filter.landmark(id) else {
                 continue;
             };
-            let truth = self.truth.get(&id);
+            let truth = self.true_position(id);
+            let truth = truth.as_ref();
             let (used, nis_sum, nis_n) = self.per_landmark.get(&id).copied().unwrap_or_default();
             report.push(crate::landmarks::LandmarkRow {
                 id,
@@ -302,7 +544,21 @@ impl Metrics {
         }
         let pose = filter.pose();
         let [ax, ay] = abs;
-        let map: Vec<(u64, [f64; 2])> = landmarks.iter().map(|l| (l.id, [l.x, l.y])).collect();
+        // Without ids the map is scored under the true ids of its confirmed landmarks (the first slot of each).
+        let map: Vec<(u64, [f64; 2])> = if self.anonymous {
+            let mut seen = std::collections::BTreeSet::new();
+            let confirmed = Self::confirmed(filter);
+            (landmarks.iter())
+                .filter(|l| confirmed.contains(&l.id))
+                .filter_map(|l| match self.scorer.origin(l.id)? {
+                    Label::Landmark(t) if seen.insert(t) => Some((t, [l.x, l.y])),
+                    _ => None,
+                })
+                .collect()
+        } else {
+            landmarks.iter().map(|l| (l.id, [l.x, l.y])).collect()
+        };
+
         let (est_poses, true_poses): (Vec<[f64; 3]>, Vec<[f64; 3]>) = rows
             .iter()
             .filter_map(|r| r.true_pose().map(|t| (r.est_pose(), t)))
@@ -335,6 +591,7 @@ impl Metrics {
             landmarks,
             frame,
             landmark_report: report,
+            association,
         };
         RunMetrics {
             rows: self.rows,

@@ -56,6 +56,10 @@ pub struct Timing {
     pub compute: Duration,
     /// Building and sending the Rerun data.
     pub recording: Duration,
+    /// Spent in `filter.update` (association, correction, landmark management) over the `scans` steps that had
+    /// observations.
+    pub update: Duration,
+    pub scans: u64,
 }
 
 /// Everything a run produced.
@@ -74,7 +78,14 @@ pub fn run(
 ) -> Result<RunResult, RunError> {
     let noise = &cfg.sensor_noise;
     let mut filter = build_filter(&cfg.filter, source.initial_pose())?;
-    let mut metrics = Metrics::new(source.true_landmarks().clone(), cfg.output.map_nees_every);
+    let hide_ids = matches!(cfg.filter.config.association, ekf::Association::Anonymous(_));
+    let mut metrics = Metrics::new(
+        source.true_landmarks().clone(),
+        cfg.output.map_nees_every,
+        cfg.output.gospa,
+        &cfg.filter.association_name,
+        hide_ids,
+    );
     let mut timing = Timing::default();
     let mut recorder = options.recorder;
     let mut events = EventLog::new(cfg.output.loop_closure_gap);
@@ -86,6 +97,7 @@ pub fn run(
         &*filter,
         source.initial_truth(),
         None,
+        &[],
         &Flags::default(),
     )?;
     if let Some(r) = recorder.as_deref_mut() {
@@ -112,7 +124,10 @@ pub fn run(
         let observations: Vec<ekf::Observation> = input
             .sightings
             .iter()
-            .map(|s| observation(s, noise))
+            .map(|s| observation(s, noise, hide_ids))
+            .collect();
+        let labels: Vec<_> = (input.sightings.iter())
+            .map(|s| crate::metrics::label(s.truth, s.id))
             .collect();
         if filter.needs_truth() {
             let start = previous_truth.ok_or(RunError::NoTruthForIdeal { step: k })?;
@@ -126,13 +141,19 @@ pub fn run(
             filter.supply_truth(truth_hint(now, &observations, source.true_landmarks()))?;
         }
         previous_truth = input.true_pose;
+        let update_started = Instant::now();
         let report = filter.update(&observations)?;
+        if !observations.is_empty() {
+            timing.update += update_started.elapsed();
+            timing.scans += 1;
+        }
         let row = metrics.record(
             k,
             input.time,
             &*filter,
             input.true_pose,
             Some(&report),
+            &labels,
             &Flags {
                 bumped: input.bumped,
                 gave_up: input.gave_up,
@@ -341,10 +362,11 @@ fn truth_hint(
     }
 }
 
-/// The observation a sighting becomes: what the filter is given, never the truth label.
-pub fn observation(s: &Sighting, noise: &AssumedSensorNoise) -> ekf::Observation {
+/// The observation a sighting becomes: what the filter is given, never the truth label; without its id when
+/// `hide_id` (a filter that associates by itself, or a data set's withheld barcodes).
+pub fn observation(s: &Sighting, noise: &AssumedSensorNoise, hide_id: bool) -> ekf::Observation {
     ekf::Observation {
-        id: s.id,
+        id: if hide_id { None } else { s.id },
         z: s.z,
         noise: noise.model(&s.z),
     }

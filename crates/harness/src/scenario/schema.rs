@@ -292,7 +292,25 @@ pub enum LandmarkInit {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Association {
+    /// By the id each detection carries (the default).
     KnownIds,
+    /// Without ids: greedy nearest neighbour, each landmark used at most once per scan.
+    Nn,
+    /// Without ids: global nearest neighbour (optimal assignment, Kuhn–Munkres).
+    Gnn,
+    /// Without ids: joint compatibility branch and bound (Neira & Tardós 2001).
+    Jcbb,
+}
+
+/// Whether a data set's landmark ids (UTIAS barcodes) reach the filter.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DatasetIds {
+    /// The filter is given each measurement's landmark id.
+    Known,
+    /// The ids are withheld from the filter (which must associate, `filter.association` other than
+    /// `known_ids`) and used only to score its association.
+    Hidden,
 }
 
 /// What the filter assumes. In a simulated scenario every noise value left out defaults to the simulator's true
@@ -326,6 +344,23 @@ pub struct Filter {
     /// Prior variance of a new landmark for `landmark_init = "prior"`, m².
     pub prior_variance: f64,
     pub association: Association,
+    /// Association without ids: significance α of the pairing gate χ²₂(1 − α) and of JCBB's joint gate.
+    pub association_alpha: f64,
+    /// Significance of the wider new-landmark gate (≤ `association_alpha`): an observation starts a landmark only
+    /// when no landmark lies inside χ²₂(1 − this).
+    pub new_landmark_alpha: f64,
+    /// JCBB: hypotheses one scan may visit before the best found so far is used (and the event reported).
+    pub jcbb_node_budget: u64,
+    /// A tentative landmark is confirmed after this many sightings (the first included) …
+    pub confirm_sightings: u32,
+    /// … within this many scans from its first sighting, else dropped.
+    pub confirm_window: u32,
+    /// Weight λ of the newest search in a confirmed landmark's quality, q ← (1 − λ) q + λ·[seen].
+    pub quality_gain: f64,
+    /// A confirmed landmark whose quality falls below this is removed …
+    pub min_quality: f64,
+    /// … once it has been searched at least this many times.
+    pub min_searches: u32,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -338,6 +373,11 @@ pub struct Output {
     /// Compute the joint map NEES every this many steps (0: never). It costs O(L³) for L landmarks: raise it for
     /// maps of hundreds of landmarks.
     pub map_nees_every: u64,
+    /// GOSPA (α = 2) between the confirmed map and the true landmarks seen so far: cut-off distance c, metres (a
+    /// landmark farther than c from its match counts as one missed and one false).
+    pub gospa_cutoff: f64,
+    /// GOSPA order p ≥ 1 (2: an RMS-like localisation part).
+    pub gospa_order: f64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -372,6 +412,10 @@ pub struct Dataset {
     /// that over- or understates (`ekfslam calibrate` fits them). Default: `[1, 1]`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub odometry_scale: Option<[f64; 2]>,
+    /// UTIAS: `"known"` (the default) gives the filter each measurement's landmark id; `"hidden"` withholds the
+    /// barcodes (the filter associates, `filter.association` must not be `known_ids`) and scores against them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ids: Option<DatasetIds>,
 }
 
 mod defaults {
@@ -440,6 +484,14 @@ impl Default for Filter {
             landmark_init: LandmarkInit::CrossCovariance,
             prior_variance: 1000.0,
             association: Association::KnownIds,
+            association_alpha: 1e-3,
+            new_landmark_alpha: 1e-6,
+            jcbb_node_budget: 100_000,
+            confirm_sightings: 3,
+            confirm_window: 5,
+            quality_gain: 0.2,
+            min_quality: 0.2,
+            min_searches: 5,
         }
     }
 }
@@ -450,6 +502,8 @@ impl Default for Output {
             correlation_every: 10,
             loop_closure_gap: 200,
             map_nees_every: 1,
+            gospa_cutoff: 1.0,
+            gospa_order: 2.0,
         }
     }
 }

@@ -143,15 +143,36 @@ impl Scenario {
                 "a scenario replays a [dataset] or simulates a [world] with a [plan], not both",
             );
         }
-        if !self.sensor.report_ids
-            && self.filter.association == Association::KnownIds
-            && self.dataset.is_none()
-        {
+        let known_ids = self.filter.association == Association::KnownIds;
+        if !self.sensor.report_ids && known_ids && self.dataset.is_none() {
             c.fail(
                 "sensor.report_ids",
-                "anonymous detections need a data association other than \"known_ids\" (the only one so far): set report_ids = true",
+                "anonymous detections need a data association other than \"known_ids\": set filter.association = \"nn\", \"gnn\" or \"jcbb\", or report_ids = true",
             );
         }
+        if !known_ids && self.filter.variant != Variant::Standard {
+            c.fail(
+                "filter.association",
+                "association without ids is offered by the standard filter only: set filter.variant = \"ekf\" or association = \"known_ids\"",
+            );
+        }
+        if let Some(d) = &self.dataset {
+            match (d.ids.unwrap_or(DatasetIds::Known), known_ids) {
+                (DatasetIds::Hidden, true) => c.fail(
+                    "dataset.ids",
+                    "hidden ids need a data association: set filter.association = \"nn\", \"gnn\" or \"jcbb\"",
+                ),
+                (DatasetIds::Known, false) => c.fail(
+                    "filter.association",
+                    "a filter that associates without ids would ignore the data set's ids: set dataset.ids = \"hidden\" (they then score the association)",
+                ),
+                _ => {}
+            }
+        }
+        if self.output.gospa_order < 1.0 || !self.output.gospa_order.is_finite() {
+            c.fail("output.gospa_order", "must be a finite number >= 1");
+        }
+        c.positive("output.gospa_cutoff", self.output.gospa_cutoff);
         match (self.dataset.as_ref().map(|d| d.format), self.filter.motion_noise) {
             (Some(DatasetFormat::Freiburg), MotionNoiseKind::Alphas) => c.fail(
                 "filter.motion_noise",
@@ -245,6 +266,36 @@ impl Filter {
             }
         }
         c.positive("filter.prior_variance", self.prior_variance);
+        // The thresholds' rules live with the association and the landmark manager; reported at our keys.
+        if let Err(ekfslam_ekf::association::AssociationError::InvalidConfig { field, valid, .. }) =
+            ekfslam_ekf::association::Gates::new(self.association_alpha, self.new_landmark_alpha)
+        {
+            let key = match field {
+                "alpha" => "filter.association_alpha",
+                _ => "filter.new_landmark_alpha",
+            };
+            c.fail(key, format!("must be {valid}"));
+        }
+        if self.jcbb_node_budget == 0 {
+            c.fail("filter.jcbb_node_budget", "must be >= 1");
+        }
+        let management = self.management();
+        if let Err(ekfslam_ekf::landmarks::ManagementError::InvalidConfig { field, valid, .. }) =
+            management.validate()
+        {
+            c.fail(format!("filter.{field}"), format!("must be {valid}"));
+        }
+    }
+
+    /// The landmark-management thresholds of this section.
+    pub fn management(&self) -> ekfslam_ekf::landmarks::ManagementConfig {
+        ekfslam_ekf::landmarks::ManagementConfig {
+            confirm_sightings: self.confirm_sightings,
+            confirm_window: self.confirm_window,
+            quality_gain: self.quality_gain,
+            min_quality: self.min_quality,
+            min_searches: self.min_searches,
+        }
     }
 }
 

@@ -5,8 +5,14 @@
 //! landmark's **origin** is the label of the observation that started it. Then, per scan:
 //!
 //! - **correct** pairing: an observation of true landmark A paired with a landmark whose origin is A;
-//! - **wrong** pairing: an observation of A paired with a landmark whose origin is not A (another landmark, or
-//!   clutter): the correction used the wrong landmark;
+//! - **wrong** pairing: an observation of A paired with a landmark whose origin is another true landmark: the
+//!   correction used the wrong landmark;
+//! - an observation of A paired with a landmark born from **clutter** *adopts* it: the landmark's origin becomes
+//!   A and the pairing counts as correct (and as `adopted`). Clutter has no identity that A could be confused
+//!   with; a return that falls near a true landmark starts a slot that the landmark's own observations then
+//!   maintain, and scoring every later sighting of A as wrong would count one early initialisation error
+//!   dozens of times. The initialisation itself is counted (clutter accepted), and its effect on the map shows
+//!   in GOSPA's localisation part;
 //! - **clutter accepted**: a clutter return paired, or made into a landmark;
 //! - **missed re-observation**: an observation of A rejected while A is mapped (some live landmark has origin A):
 //!   it was seen and gated out.
@@ -45,7 +51,11 @@ pub struct ScanScore {
     pub correct: usize,
     pub wrong: usize,
     pub clutter_accepted: usize,
+    /// Of the clutter accepted, the returns paired with a mapped landmark (the others started one).
+    pub clutter_paired: usize,
     pub missed: usize,
+    /// Clutter-born landmarks adopted by a true landmark (see the module documentation).
+    pub adopted: usize,
 }
 
 impl std::ops::AddAssign for ScanScore {
@@ -54,7 +64,9 @@ impl std::ops::AddAssign for ScanScore {
         self.correct += o.correct;
         self.wrong += o.wrong;
         self.clutter_accepted += o.clutter_accepted;
+        self.clutter_paired += o.clutter_paired;
         self.missed += o.missed;
+        self.adopted += o.adopted;
     }
 }
 
@@ -98,6 +110,11 @@ impl Scorer {
                     score.landmark_observations += 1;
                     if self.origin.get(&id) == Some(&Label::Landmark(t)) {
                         score.correct += 1;
+                    } else if self.origin.get(&id) == Some(&Label::Clutter) {
+                        // A clutter-born landmark that a true landmark's observation pairs with is adopted.
+                        self.origin.insert(id, Label::Landmark(t));
+                        score.correct += 1;
+                        score.adopted += 1;
                     } else {
                         score.wrong += 1;
                     }
@@ -107,7 +124,11 @@ impl Scorer {
                     score.missed += usize::from(mapped.contains(&t));
                 }
                 (Label::Landmark(_), Fate::New(_)) => score.landmark_observations += 1,
-                (Label::Clutter, Fate::Paired(_) | Fate::New(_)) => score.clutter_accepted += 1,
+                (Label::Clutter, Fate::Paired(_)) => {
+                    score.clutter_accepted += 1;
+                    score.clutter_paired += 1;
+                }
+                (Label::Clutter, Fate::New(_)) => score.clutter_accepted += 1,
                 (Label::Clutter, Fate::Rejected) | (Label::Unknown, _) => {}
             }
         }
@@ -194,6 +215,7 @@ mod tests {
                 landmark_observations: 2,
                 missed: 1,
                 clutter_accepted: 2,
+                clutter_paired: 1,
                 ..ScanScore::default()
             }
         );
@@ -207,5 +229,12 @@ mod tests {
         s.scan(&[], &[4]);
         assert_eq!(s.map(&[0, 1, 3]).spurious, 0);
         assert_eq!(s.spurious_ever(), 1);
+        // Scan 5: clutter starts 5; landmark 12 pairs with it (adopted), then landmark 10 pairs with it (wrong).
+        s.scan(&[(Clutter, New(5))], &[]);
+        let e = s.scan(&[(Landmark(12), Paired(5))], &[]);
+        assert_eq!((e.correct, e.adopted, e.wrong), (1, 1, 0));
+        assert_eq!(s.origin(5), Some(Landmark(12)));
+        let f = s.scan(&[(Landmark(10), Paired(5))], &[]);
+        assert_eq!((f.correct, f.wrong), (0, 1));
     }
 }

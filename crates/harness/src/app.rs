@@ -327,8 +327,13 @@ pub fn format_summary(s: &Summary, t: &TimingReport) -> String {
         line(
             "clutter / map faults",
             format!(
-                "{} clutter accepted, {} spurious ({} confirmed in the run), {} duplicate",
-                a.clutter_accepted, a.spurious_landmarks, a.spurious_confirmed, a.duplicate_landmarks
+                "{} clutter accepted ({} paired), {} adopted, {} spurious ({} confirmed in the run), {} duplicate",
+                a.clutter_accepted,
+                a.clutter_paired,
+                a.clutter_slots_adopted,
+                a.spurious_landmarks,
+                a.spurious_confirmed,
+                a.duplicate_landmarks
             ),
         );
         line(

@@ -66,7 +66,10 @@ pub struct StepRow {
     pub pairings_correct: usize,
     pub pairings_wrong: usize,
     pub clutter_accepted: usize,
+    pub clutter_paired: usize,
     pub missed_reobservations: usize,
+    /// Clutter-born landmarks adopted by a true landmark's pairing (`ekfslam_eval::association`).
+    pub clutter_slots_adopted: usize,
     /// Confirmed landmarks beyond the first with the same true origin, and confirmed from clutter, after the step.
     pub duplicate_landmarks: usize,
     pub spurious_landmarks: usize,
@@ -151,8 +154,13 @@ pub struct AssociationTotals {
     pub pairings_wrong: usize,
     /// Wrong pairings per 1000 observations of true landmarks.
     pub wrong_per_1000: Option<f64>,
+    /// Clutter paired with a landmark or made into one; of them, paired.
     pub clutter_accepted: usize,
+    pub clutter_paired: usize,
     pub missed_reobservations: usize,
+    /// Clutter-born landmarks adopted by a true landmark (the pairing counts as correct; see
+    /// `ekfslam_eval::association`).
+    pub clutter_slots_adopted: usize,
     /// In the final map.
     pub duplicate_landmarks: usize,
     /// In the final map.
@@ -410,7 +418,9 @@ impl Metrics {
             pairings_correct: score.correct,
             pairings_wrong: score.wrong,
             clutter_accepted: score.clutter_accepted,
+            clutter_paired: score.clutter_paired,
             missed_reobservations: score.missed,
+            clutter_slots_adopted: score.adopted,
             duplicate_landmarks: map_score.duplicates,
             spurious_landmarks: map_score.spurious,
             tentative_landmarks,
@@ -482,7 +492,9 @@ impl Metrics {
             wrong_per_1000: (landmark_observations > 0)
                 .then(|| 1000.0 * wrong as f64 / landmark_observations as f64),
             clutter_accepted: sum(|r| r.clutter_accepted),
+            clutter_paired: sum(|r| r.clutter_paired),
             missed_reobservations: sum(|r| r.missed_reobservations),
+            clutter_slots_adopted: sum(|r| r.clutter_slots_adopted),
             duplicate_landmarks: self.scorer.map(&Self::confirmed(filter)).duplicates,
             spurious_landmarks: last.map_or(0, |r| r.spurious_landmarks),
             spurious_confirmed: self.scorer.spurious_ever(),

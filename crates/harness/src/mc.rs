@@ -18,7 +18,7 @@ use serde::Serialize;
 
 use crate::app::{self, AppError, VERSION};
 use crate::lower::RunConfig;
-use crate::metrics::{StepRow, mean, rms};
+use crate::metrics::{AssociationTotals, StepRow, mean, rms};
 use crate::output::ResultFiles;
 use crate::runner::{self, RunOptions};
 use crate::scenario::Override;
@@ -233,6 +233,9 @@ pub struct McSummary {
     pub landmark_mae_m: Option<[f64; 2]>,
     pub runs_with_bumps: usize,
     pub bumped_seeds: Vec<u64>,
+    /// Data association over the runs, when the source labels its observations.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub association: Option<McAssociation>,
     pub version: &'static str,
 }
 
@@ -270,6 +273,8 @@ pub struct McTiming {
     pub threads: usize,
     pub seconds: f64,
     pub runs_per_second: f64,
+    /// Mean over runs of `filter.update` per scan (association, correction, management), seconds.
+    pub update_s_per_scan: Option<f64>,
     pub version: &'static str,
 }
 
@@ -287,6 +292,9 @@ struct RunTrace {
     rows: Vec<StepRow>,
     bumped: bool,
     landmark_abs: Vec<[f64; 2]>,
+    association: Option<AssociationTotals>,
+    /// `filter.update` per scan, seconds (timing: `mc_timing.json` only).
+    update_s_per_scan: Option<f64>,
 }
 
 impl RunTrace {
@@ -313,20 +321,20 @@ fn run_one(s: &RunConfig, seed: u64) -> Result<RunTrace, AppError> {
             progress: None,
         },
     )?;
-    let truth = &r.metrics.truth;
     let totals = &r.metrics.totals;
+    // From the landmark report, whose truth is each landmark's own (through its origin when the filter
+    // associates without ids).
     let landmark_abs = totals
-        .landmarks
+        .landmark_report
         .iter()
-        .filter_map(|l| {
-            truth
-                .get(&l.id)
-                .map(|t| [(l.x - t[0]).abs(), (l.y - t[1]).abs()])
-        })
+        .filter_map(|l| Some([(l.est_x - l.true_x?).abs(), (l.est_y - l.true_y?).abs()]))
         .collect();
     Ok(RunTrace {
         seed,
         bumped: totals.bumps > 0,
+        association: totals.association.clone(),
+        update_s_per_scan: (r.timing.scans > 0)
+            .then(|| r.timing.update.as_secs_f64() / r.timing.scans as f64),
         rows: r.metrics.rows,
         landmark_abs,
     })
@@ -370,6 +378,7 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
         threads: pool.current_num_threads(),
         seconds,
         runs_per_second: req.runs as f64 / seconds.max(1e-9),
+        update_s_per_scan: mean(traces.iter().filter_map(|t| t.update_s_per_scan)),
         version: VERSION,
     };
 
@@ -660,9 +669,120 @@ fn summarise(
         landmark_mae_m: mae,
         runs_with_bumps: bumped_seeds.len(),
         bumped_seeds,
+        association: association_summary(traces, &statistics, req.confidence, level),
         statistics,
         version: VERSION,
     }
+}
+
+/// Data association across the runs of a study (`mc_summary.json` → `association`): the per-run counts summed,
+/// and the consistency over the runs without a wrong pairing beside all runs (a wrong pairing makes NEES
+/// meaningless: this tells which effect one looks at).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct McAssociation {
+    pub method: String,
+    pub landmark_observations: usize,
+    pub pairings_correct: usize,
+    pub pairings_wrong: usize,
+    /// Wrong pairings per 1000 observations of true landmarks, pooled over the runs.
+    pub wrong_per_1000: Option<f64>,
+    pub clutter_accepted: usize,
+    pub clutter_paired: usize,
+    pub clutter_slots_adopted: usize,
+    pub missed_reobservations: usize,
+    /// Summed over the runs' final maps.
+    pub duplicate_landmarks: usize,
+    pub spurious_landmarks: usize,
+    /// Landmarks confirmed from clutter at any time, summed over runs.
+    pub spurious_confirmed: usize,
+    pub runs_without_wrong_pairing: usize,
+    /// Runs in which no landmark was ever confirmed from clutter, and their share.
+    pub runs_without_spurious: usize,
+    pub fraction_runs_without_spurious: f64,
+    pub runs_with_duplicates: usize,
+    /// Means over runs of the final GOSPA and its parts (c, p as in the runs).
+    pub mean_gospa: Option<f64>,
+    pub mean_gospa_localisation: Option<f64>,
+    pub mean_gospa_missed: Option<f64>,
+    pub mean_gospa_false: Option<f64>,
+    pub gospa_cutoff: Option<f64>,
+    pub gospa_order: Option<f64>,
+    pub jcbb_nodes_max: u64,
+    pub jcbb_budget_exhausted_scans: usize,
+    /// ANEES (pose, 3 dof) and map NEES per dof over all runs, and over the runs without a wrong pairing.
+    pub anees_pose_all_runs: Option<f64>,
+    pub anees_pose_without_wrong_pairings: Option<f64>,
+    pub anees_landmarks_all_runs: Option<f64>,
+    pub anees_landmarks_without_wrong_pairings: Option<f64>,
+}
+
+fn association_summary(
+    traces: &[RunTrace],
+    statistics: &[StatSummary],
+    confidence: f64,
+    level: f64,
+) -> Option<McAssociation> {
+    let runs: Vec<&AssociationTotals> = traces.iter().filter_map(|t| t.association.as_ref()).collect();
+    let first = runs.first()?;
+    let sum = |f: fn(&AssociationTotals) -> usize| runs.iter().map(|a| f(a)).sum::<usize>();
+    let clean: Vec<RunTrace> = traces
+        .iter()
+        .filter(|t| t.association.as_ref().is_some_and(|a| a.pairings_wrong == 0))
+        .map(|t| RunTrace {
+            seed: t.seed,
+            rows: t.rows.clone(),
+            bumped: t.bumped,
+            landmark_abs: Vec::new(),
+            association: None,
+            update_s_per_scan: None,
+        })
+        .collect();
+    let judged = |traces: &[RunTrace], st: Statistic| {
+        let averages: Vec<Option<f64>> = traces.iter().map(|t| t.average_per_dof(st)).collect();
+        StepTable::new(traces, confidence).judge(st, &averages, level)
+    };
+    let get = |st: Statistic| statistics.iter().find(|s| s.statistic == st);
+    let (pose_clean, map_clean) = if clean.is_empty() {
+        (None, None)
+    } else {
+        (
+            judged(&clean, Statistic::PoseNees).anees,
+            judged(&clean, Statistic::MapNees).anees_per_dof,
+        )
+    };
+    let observations = sum(|a| a.landmark_observations);
+    let wrong = sum(|a| a.pairings_wrong);
+    let without_spurious = runs.iter().filter(|a| a.spurious_confirmed == 0).count();
+    Some(McAssociation {
+        method: first.method.clone(),
+        landmark_observations: observations,
+        pairings_correct: sum(|a| a.pairings_correct),
+        pairings_wrong: wrong,
+        wrong_per_1000: (observations > 0).then(|| 1000.0 * wrong as f64 / observations as f64),
+        clutter_accepted: sum(|a| a.clutter_accepted),
+        clutter_paired: sum(|a| a.clutter_paired),
+        clutter_slots_adopted: sum(|a| a.clutter_slots_adopted),
+        missed_reobservations: sum(|a| a.missed_reobservations),
+        duplicate_landmarks: sum(|a| a.duplicate_landmarks),
+        spurious_landmarks: sum(|a| a.spurious_landmarks),
+        spurious_confirmed: sum(|a| a.spurious_confirmed),
+        runs_without_wrong_pairing: clean.len(),
+        runs_without_spurious: without_spurious,
+        fraction_runs_without_spurious: without_spurious as f64 / runs.len() as f64,
+        runs_with_duplicates: runs.iter().filter(|a| a.duplicate_landmarks > 0).count(),
+        mean_gospa: mean(runs.iter().filter_map(|a| a.gospa)),
+        mean_gospa_localisation: mean(runs.iter().filter_map(|a| a.gospa_localisation)),
+        mean_gospa_missed: mean(runs.iter().filter_map(|a| a.gospa_missed)),
+        mean_gospa_false: mean(runs.iter().filter_map(|a| a.gospa_false)),
+        gospa_cutoff: Some(first.gospa_cutoff),
+        gospa_order: Some(first.gospa_order),
+        jcbb_nodes_max: runs.iter().map(|a| a.jcbb_nodes_max).max().unwrap_or(0),
+        jcbb_budget_exhausted_scans: sum(|a| a.jcbb_budget_exhausted_scans),
+        anees_pose_all_runs: get(Statistic::PoseNees).and_then(|s| s.anees),
+        anees_pose_without_wrong_pairings: pose_clean,
+        anees_landmarks_all_runs: get(Statistic::MapNees).and_then(|s| s.anees_per_dof),
+        anees_landmarks_without_wrong_pairings: map_clean,
+    })
 }
 
 /// The Rerun view of a study: per-step averages with bounds, a few runs faintly behind, and run 0 in full.
@@ -794,6 +914,41 @@ pub fn format_summary(s: &McSummary, t: &McTiming) -> String {
         s.verdict.name(),
         s.rule,
     ));
+    if let Some(a) = &s.association {
+        let g = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4}"));
+        out.push_str(&format!(
+            "\n  association ({}): {} correct, {} wrong ({} per 1000 obs.), {} missed re-obs.; runs without a wrong pairing: {}/{}\n  clutter accepted {} ({} paired, {} adopted); spurious landmarks {} (confirmed in the run: {}; runs without: {:.1} %); duplicates {}\n  final GOSPA (mean; c {} m, p {}): {} = loc {} + missed {} + false {} (p-th powers)\n  ANEES pose: {} all runs, {} without wrong pairings; map per dof: {} / {}\n  JCBB: at most {} nodes per scan, budget ran out in {} scan(s)\n",
+            a.method,
+            a.pairings_correct,
+            a.pairings_wrong,
+            g(a.wrong_per_1000),
+            a.missed_reobservations,
+            a.runs_without_wrong_pairing,
+            s.runs,
+            a.clutter_accepted,
+            a.clutter_paired,
+            a.clutter_slots_adopted,
+            a.spurious_landmarks,
+            a.spurious_confirmed,
+            100.0 * a.fraction_runs_without_spurious,
+            a.duplicate_landmarks,
+            a.gospa_cutoff.map_or("—".into(), |c| c.to_string()),
+            a.gospa_order.map_or("—".into(), |c| c.to_string()),
+            g(a.mean_gospa),
+            g(a.mean_gospa_localisation),
+            g(a.mean_gospa_missed),
+            g(a.mean_gospa_false),
+            g(a.anees_pose_all_runs),
+            g(a.anees_pose_without_wrong_pairings),
+            g(a.anees_landmarks_all_runs),
+            g(a.anees_landmarks_without_wrong_pairings),
+            a.jcbb_nodes_max,
+            a.jcbb_budget_exhausted_scans,
+        ));
+    }
+    if let Some(u) = t.update_s_per_scan {
+        out.push_str(&format!("  filter update per scan: {:.3} ms (mean over runs)\n", 1e3 * u));
+    }
     out
 }
 

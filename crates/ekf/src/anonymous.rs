@@ -12,7 +12,8 @@
 //!    know when it looked); the slots it removes leave the state by exact marginalisation
 //!    ([`remove_landmarks`]), and the scan's new landmarks enter as tentative.
 //!
-//! Landmark ids are the filter's: 0, 1, ... in order of creation, never reused, so a removed landmark's id is
+//! An update without observations is not a scan (the sensor did not fire, or a data set has no measurement in
+//! that step): it changes nothing here. Landmark ids are the filter's: 0, 1, ... in order of creation, never reused, so a removed landmark's id is
 //! never given to another one. Every fallible step runs before the state changes, so an error leaves the filter
 //! as it was.
 
@@ -87,6 +88,18 @@ impl EkfSlam {
         obs: &[Observation],
     ) -> Result<UpdateReport, FilterError> {
         let step = self.step();
+        if obs.is_empty() {
+            // No scan: a step in which the sensor reported nothing (it did not fire, or a data set has no
+            // measurement at that time) neither ages tentative landmarks nor counts as a search.
+            let mut report = self.update_with(obs, Linearisation::Estimate)?;
+            report.association = Some(AssociationReport {
+                decisions: Vec::new(),
+                stats: Default::default(),
+                confirmed: Vec::new(),
+                removed: Vec::new(),
+            });
+            return Ok(report);
+        }
         let noises = obs
             .iter()
             .enumerate()

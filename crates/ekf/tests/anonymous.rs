@@ -274,3 +274,23 @@ fn variants_that_cannot_associate_without_ids_are_refused() {
         }
     }
 }
+
+#[test]
+fn steps_without_observations_are_not_scans() {
+    // A data set's steps mostly carry no measurement: they must not age a tentative landmark away.
+    let world = landmarks();
+    let poses = truth(1);
+    let mut f = EkfSlam::new(
+        Vector3::zeros(),
+        Matrix3::zeros(),
+        config(anonymous(Method::Jcbb)),
+    )
+    .expect("anon");
+    f.predict(&control()).expect("predict");
+    f.update(&scan(&poses[1], &world, &[0], false)).expect("update");
+    for _ in 0..20 {
+        let r = f.update(&[]).expect("empty update");
+        assert!(r.association.expect("report").removed.is_empty());
+    }
+    assert_eq!(f.landmark_status(0), Some(LandmarkStatus::Tentative));
+}

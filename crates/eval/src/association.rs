@@ -43,6 +43,23 @@ pub enum Fate {
     Rejected,
 }
 
+/// How one observation was scored.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// Paired with its own landmark (or adopted a clutter-born one).
+    Correct,
+    /// Paired with `landmark`, whose origin is another true landmark.
+    Wrong { landmark: u64, origin: Label },
+    /// Started a landmark (a true one, or clutter accepted as a landmark).
+    New,
+    /// Clutter paired with a mapped landmark.
+    ClutterPaired,
+    /// Rejected: a missed re-observation when `missed`, else a first sighting or clutter left out.
+    Rejected { missed: bool },
+    /// No truth label: not scored.
+    Unscored,
+}
+
 /// The association counts of one scan (or, summed, of a run).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct ScanScore {
@@ -92,6 +109,15 @@ impl Scorer {
     /// Scores one scan, given each observation's label and fate; `removed` are the landmarks the filter deleted
     /// at the end of the scan (their origins are forgotten after the scan is scored).
     pub fn scan(&mut self, observations: &[(Label, Fate)], removed: &[u64]) -> ScanScore {
+        self.scan_verdicts(observations, removed).0
+    }
+
+    /// [`Scorer::scan`] with each observation's [`Verdict`].
+    pub fn scan_verdicts(
+        &mut self,
+        observations: &[(Label, Fate)],
+        removed: &[u64],
+    ) -> (ScanScore, Vec<Verdict>) {
         let mapped: BTreeSet<u64> = self
             .origin
             .values()
@@ -101,41 +127,63 @@ impl Scorer {
             })
             .collect();
         let mut score = ScanScore::default();
+        let mut verdicts = Vec::with_capacity(observations.len());
         for &(label, fate) in observations {
             if let Fate::New(id) = fate {
                 self.origin.insert(id, label);
             }
-            match (label, fate) {
+            let verdict = match (label, fate) {
                 (Label::Landmark(t), Fate::Paired(id)) => {
                     score.landmark_observations += 1;
-                    if self.origin.get(&id) == Some(&Label::Landmark(t)) {
-                        score.correct += 1;
-                    } else if self.origin.get(&id) == Some(&Label::Clutter) {
-                        // A clutter-born landmark that a true landmark's observation pairs with is adopted.
-                        self.origin.insert(id, Label::Landmark(t));
-                        score.correct += 1;
-                        score.adopted += 1;
-                    } else {
-                        score.wrong += 1;
+                    match self.origin.get(&id).copied() {
+                        Some(Label::Landmark(o)) if o == t => {
+                            score.correct += 1;
+                            Verdict::Correct
+                        }
+                        Some(Label::Clutter) => {
+                            // A clutter-born landmark that a true landmark's observation pairs with is adopted.
+                            self.origin.insert(id, Label::Landmark(t));
+                            score.correct += 1;
+                            score.adopted += 1;
+                            Verdict::Correct
+                        }
+                        origin => {
+                            score.wrong += 1;
+                            Verdict::Wrong {
+                                landmark: id,
+                                origin: origin.unwrap_or(Label::Unknown),
+                            }
+                        }
                     }
                 }
                 (Label::Landmark(t), Fate::Rejected) => {
                     score.landmark_observations += 1;
-                    score.missed += usize::from(mapped.contains(&t));
+                    let missed = mapped.contains(&t);
+                    score.missed += usize::from(missed);
+                    Verdict::Rejected { missed }
                 }
-                (Label::Landmark(_), Fate::New(_)) => score.landmark_observations += 1,
+                (Label::Landmark(_), Fate::New(_)) => {
+                    score.landmark_observations += 1;
+                    Verdict::New
+                }
                 (Label::Clutter, Fate::Paired(_)) => {
                     score.clutter_accepted += 1;
                     score.clutter_paired += 1;
+                    Verdict::ClutterPaired
                 }
-                (Label::Clutter, Fate::New(_)) => score.clutter_accepted += 1,
-                (Label::Clutter, Fate::Rejected) | (Label::Unknown, _) => {}
-            }
+                (Label::Clutter, Fate::New(_)) => {
+                    score.clutter_accepted += 1;
+                    Verdict::New
+                }
+                (Label::Clutter, Fate::Rejected) => Verdict::Rejected { missed: false },
+                (Label::Unknown, _) => Verdict::Unscored,
+            };
+            verdicts.push(verdict);
         }
         for id in removed {
             self.origin.remove(id);
         }
-        score
+        (score, verdicts)
     }
 
     /// The origin of a live filter landmark.
@@ -234,7 +282,14 @@ mod tests {
         let e = s.scan(&[(Landmark(12), Paired(5))], &[]);
         assert_eq!((e.correct, e.adopted, e.wrong), (1, 1, 0));
         assert_eq!(s.origin(5), Some(Landmark(12)));
-        let f = s.scan(&[(Landmark(10), Paired(5))], &[]);
+        let (f, v) = s.scan_verdicts(&[(Landmark(10), Paired(5))], &[]);
         assert_eq!((f.correct, f.wrong), (0, 1));
+        assert_eq!(
+            v,
+            [Verdict::Wrong {
+                landmark: 5,
+                origin: Landmark(12)
+            }]
+        );
     }
 }

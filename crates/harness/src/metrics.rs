@@ -5,7 +5,7 @@
 use std::collections::BTreeMap;
 
 use ekfslam_ekf as ekf;
-use ekfslam_eval::association::{Fate, Label, Scorer};
+use ekfslam_eval::association::{Fate, Label, Scorer, Verdict};
 use ekfslam_eval::gospa::{GospaParams, gospa};
 use nalgebra::{DMatrix, DVector, Matrix2, Vector2, Vector3};
 use serde::Serialize;
@@ -216,6 +216,8 @@ pub struct Metrics {
     gospa: GospaParams,
     method: String,
     labelled: bool,
+    /// The last scan's per-observation verdicts (for the viewer's rays and event log).
+    verdicts: Vec<Verdict>,
 }
 
 /// How a sighting's truth label reads for scoring: the simulator's source, else the data set's id.
@@ -274,7 +276,13 @@ impl Metrics {
             gospa,
             method: association.to_string(),
             labelled: false,
+            verdicts: Vec::new(),
         }
+    }
+
+    /// How each observation of the last recorded step was scored (empty before the first update).
+    pub fn verdicts(&self) -> &[Verdict] {
+        &self.verdicts
     }
 
     /// The true position of the filter's landmark `id`, when known.
@@ -327,7 +335,7 @@ impl Metrics {
         if let Some(r) = report {
             let removed = r.association.as_ref().map_or(&[][..], |a| &a.removed[..]);
             let pairs: Vec<(Label, Fate)> = labels.iter().copied().zip(fates(r)).collect();
-            score = self.scorer.scan(&pairs, removed);
+            (score, self.verdicts) = self.scorer.scan_verdicts(&pairs, removed);
             if let Some(a) = &r.association {
                 jcbb_nodes = a.stats.jcbb_nodes;
                 jcbb_budget_exhausted = a.stats.budget_exhausted;

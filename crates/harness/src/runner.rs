@@ -11,6 +11,7 @@ use nalgebra::{Vector2, Vector3};
 use crate::lower::{AssumedSensorNoise, FilterSetup, RunConfig};
 use crate::metrics::{Flags, Metrics, RunMetrics, StepRow};
 use crate::source::{Sighting, Source, StepInput};
+use ekfslam_eval::association::{Label, Verdict};
 
 /// Errors of a run.
 #[derive(Debug, thiserror::Error)]
@@ -164,8 +165,9 @@ pub fn run(
 
         if let Some(r) = recorder.as_deref_mut() {
             let t = Instant::now();
-            let rays = rays(&input, &report, &row);
-            let ev = events.step(k, &input, &report);
+            let rays = rays(&input, &report, &row, metrics.verdicts());
+            let mut ev = events.step(k, &input, &report);
+            ev.extend(wrong_pairings(k, &input, metrics.verdicts()));
             log_frame(
                 r,
                 &row,
@@ -255,19 +257,42 @@ fn log_frame(
 
 /// This step's sensor rays, from the estimated pose to where each measurement puts its landmark (the filter's
 /// inverse measurement model).
-fn rays(input: &StepInput, report: &ekf::UpdateReport, row: &StepRow) -> Vec<rec::Ray> {
+/// Colours: right (updated), wrong (by the truth labels, or clutter paired), new, tentative (paired with a landmark
+/// not yet confirmed), rejected, and clutter left out.
+fn rays(
+    input: &StepInput,
+    report: &ekf::UpdateReport,
+    row: &StepRow,
+    verdicts: &[Verdict],
+) -> Vec<rec::Ray> {
     let pose = Vector3::from(row.est_pose());
+    let tentative = |i: usize| {
+        let decision = report.association.as_ref().and_then(|a| a.decisions.get(i));
+        matches!(
+            decision,
+            Some(ekf::AssociationDecision::Paired {
+                status: ekf::LandmarkStatus::Tentative,
+                ..
+            })
+        )
+    };
     input
         .sightings
         .iter()
         .zip(&report.observations)
-        .map(|(s, r)| {
+        .enumerate()
+        .map(|(i, (s, r))| {
             let m = ekf::models::landmark_from_measurement(&s.z, &pose).landmark;
-            let kind = match (s.truth, r.outcome) {
-                (Some(ekfslam_sim::DetectionSource::Clutter), _) => rec::RayKind::Clutter,
-                (_, ekf::Outcome::Updated) => rec::RayKind::Updated,
-                (_, ekf::Outcome::Initialised) => rec::RayKind::Initialised,
-                (_, ekf::Outcome::Rejected(_)) => rec::RayKind::Rejected,
+            let verdict = verdicts.get(i).copied().unwrap_or(Verdict::Unscored);
+            let kind = match (verdict, s.truth, r.outcome) {
+                (Verdict::Wrong { .. } | Verdict::ClutterPaired, _, _) => rec::RayKind::Wrong,
+                (_, Some(ekfslam_sim::DetectionSource::Clutter), ekf::Outcome::Rejected(_)) => {
+                    rec::RayKind::Clutter
+                }
+                (_, _, ekf::Outcome::Updated) if tentative(i) => rec::RayKind::Tentative,
+                (_, _, ekf::Outcome::Updated) => rec::RayKind::Updated,
+                (_, _, ekf::Outcome::Initialised) => rec::RayKind::Initialised,
+                (_, _, ekf::Outcome::Rejected(_)) => rec::RayKind::Rejected,
             };
             rec::Ray {
                 from: [pose.x, pose.y],
@@ -276,6 +301,38 @@ fn rays(input: &StepInput, report: &ekf::UpdateReport, row: &StepRow) -> Vec<rec
             }
         })
         .collect()
+}
+
+/// The step's wrong pairings, by the truth labels, as warnings of the event log.
+fn wrong_pairings(k: u64, input: &StepInput, verdicts: &[Verdict]) -> Vec<rec::Event> {
+    input
+        .sightings
+        .iter()
+        .zip(verdicts)
+        .filter_map(|(s, v)| match *v {
+            Verdict::Wrong { landmark, origin } => Some(rec::Event {
+                level: rec::EventLevel::Warning,
+                text: format!(
+                    "step {k}: wrong pairing — an observation of {} paired with filter landmark {landmark} (started from {})",
+                    describe(crate::metrics::label(s.truth, s.id)),
+                    describe(origin)
+                ),
+            }),
+            Verdict::ClutterPaired => Some(rec::Event {
+                level: rec::EventLevel::Warning,
+                text: format!("step {k}: a clutter return was paired with a mapped landmark"),
+            }),
+            _ => None,
+        })
+        .collect()
+}
+
+fn describe(label: Label) -> String {
+    match label {
+        Label::Landmark(t) => format!("true landmark {t}"),
+        Label::Clutter => "clutter".into(),
+        Label::Unknown => "an unknown source".into(),
+    }
 }
 
 /// Turns step outcomes into the viewer's event log: new landmarks, loop closures, rejections, bumps.

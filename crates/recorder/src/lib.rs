@@ -56,8 +56,13 @@ pub struct WorldView {
 /// What became of one sensor ray in the filter; decides its colour.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RayKind {
-    /// Associated with a mapped landmark and used as a correction.
+    /// Associated with a mapped landmark and used as a correction (correctly, where the truth is known).
     Updated,
+    /// Associated with a landmark that is not the one it came from, by the truth labels (or clutter that was
+    /// paired): a wrong pairing.
+    Wrong,
+    /// Associated with a tentative landmark (not yet confirmed).
+    Tentative,
     /// Started a new landmark.
     Initialised,
     /// Rejected by a gate.

@@ -26,6 +26,8 @@ pub const RAY_UPDATED: Rgba = [44, 160, 44, 200];
 pub const RAY_INITIALISED: Rgba = [31, 119, 180, 220];
 pub const RAY_REJECTED: Rgba = [214, 39, 40, 220];
 pub const RAY_CLUTTER: Rgba = [150, 150, 150, 160];
+pub const RAY_WRONG: Rgba = [255, 0, 255, 255];
+pub const RAY_TENTATIVE: Rgba = [255, 165, 0, 220];
 
 pub const PLOT_POSITION_ERROR: Rgba = [31, 119, 180, 255];
 pub const PLOT_HEADING_ERROR: Rgba = [255, 127, 14, 255];
@@ -94,6 +96,8 @@ pub fn correlation_labels(
 pub fn ray_color(kind: RayKind) -> Rgba {
     match kind {
         RayKind::Updated => RAY_UPDATED,
+        RayKind::Wrong => RAY_WRONG,
+        RayKind::Tentative => RAY_TENTATIVE,
         RayKind::Initialised => RAY_INITIALISED,
         RayKind::Rejected => RAY_REJECTED,
         RayKind::Clutter => RAY_CLUTTER,

@@ -287,7 +287,8 @@ fn steps_without_observations_are_not_scans() {
     )
     .expect("anon");
     f.predict(&control()).expect("predict");
-    f.update(&scan(&poses[1], &world, &[0], false)).expect("update");
+    f.update(&scan(&poses[1], &world, &[0], false))
+        .expect("update");
     for _ in 0..20 {
         let r = f.update(&[]).expect("empty update");
         assert!(r.association.expect("report").removed.is_empty());

@@ -225,7 +225,14 @@ mod tests {
     fn a_constructed_run_with_one_wrong_pairing_is_scored_as_such() {
         let mut s = Scorer::new();
         // Scan 1: landmarks 10 and 11 start filter landmarks 0 and 1; a clutter return starts 2.
-        let a = s.scan(&[(Landmark(10), New(0)), (Landmark(11), New(1)), (Clutter, New(2))], &[]);
+        let a = s.scan(
+            &[
+                (Landmark(10), New(0)),
+                (Landmark(11), New(1)),
+                (Clutter, New(2)),
+            ],
+            &[],
+        );
         assert_eq!(
             a,
             ScanScore {
@@ -236,7 +243,15 @@ mod tests {
         );
         // Scan 2: 10 paired right, 11 paired with 0 (wrong), clutter rejected, 10 seen twice: the second start
         // a duplicate (filter landmark 3); filter landmark 2 (clutter) removed.
-        let b = s.scan(&[(Landmark(10), Paired(0)), (Landmark(11), Paired(0)), (Clutter, Rejected), (Landmark(10), New(3))], &[2]);
+        let b = s.scan(
+            &[
+                (Landmark(10), Paired(0)),
+                (Landmark(11), Paired(0)),
+                (Clutter, Rejected),
+                (Landmark(10), New(3)),
+            ],
+            &[2],
+        );
         assert_eq!(
             b,
             ScanScore {
@@ -256,7 +271,15 @@ mod tests {
         );
         // Scan 3: 11 gated out while mapped (missed); clutter paired with landmark 1 (accepted); a new clutter
         // landmark 4 is confirmed (spurious).
-        let c = s.scan(&[(Landmark(11), Rejected), (Clutter, Paired(1)), (Clutter, New(4)), (Landmark(99), Rejected)], &[]);
+        let c = s.scan(
+            &[
+                (Landmark(11), Rejected),
+                (Clutter, Paired(1)),
+                (Clutter, New(4)),
+                (Landmark(99), Rejected),
+            ],
+            &[],
+        );
         assert_eq!(
             c,
             ScanScore {

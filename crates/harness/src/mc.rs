@@ -722,12 +722,19 @@ fn association_summary(
     confidence: f64,
     level: f64,
 ) -> Option<McAssociation> {
-    let runs: Vec<&AssociationTotals> = traces.iter().filter_map(|t| t.association.as_ref()).collect();
+    let runs: Vec<&AssociationTotals> = traces
+        .iter()
+        .filter_map(|t| t.association.as_ref())
+        .collect();
     let first = runs.first()?;
     let sum = |f: fn(&AssociationTotals) -> usize| runs.iter().map(|a| f(a)).sum::<usize>();
     let clean: Vec<RunTrace> = traces
         .iter()
-        .filter(|t| t.association.as_ref().is_some_and(|a| a.pairings_wrong == 0))
+        .filter(|t| {
+            t.association
+                .as_ref()
+                .is_some_and(|a| a.pairings_wrong == 0)
+        })
         .map(|t| RunTrace {
             seed: t.seed,
             rows: t.rows.clone(),
@@ -947,7 +954,10 @@ pub fn format_summary(s: &McSummary, t: &McTiming) -> String {
         ));
     }
     if let Some(u) = t.update_s_per_scan {
-        out.push_str(&format!("  filter update per scan: {:.3} ms (mean over runs)\n", 1e3 * u));
+        out.push_str(&format!(
+            "  filter update per scan: {:.3} ms (mean over runs)\n",
+            1e3 * u
+        ));
     }
     out
 }

@@ -620,3 +620,90 @@ impl Metrics {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ekf::association::{AssociationConfig, Method};
+    use nalgebra::Matrix3;
+
+    fn anonymous_filter() -> Box<dyn ekf::SlamFilter> {
+        let config = ekf::FilterConfig {
+            association: ekf::Association::Anonymous(ekf::AnonymousAssociation {
+                association: AssociationConfig::new(Method::NearestNeighbour),
+                management: ekf::landmarks::ManagementConfig::default(),
+                view: ekf::ViewLimits {
+                    min_range: 0.0,
+                    max_range: 10.0,
+                    fov: std::f64::consts::TAU,
+                },
+            }),
+            ..ekf::FilterConfig::new(ekf::MotionNoise::VelocityAlpha([0.01; 6]))
+        };
+        ekf::build_filter(
+            ekf::FilterKind::Standard,
+            Vector3::zeros(),
+            Matrix3::zeros(),
+            config,
+        )
+        .expect("filter")
+    }
+
+    fn seen_at(range: f64, bearing: f64) -> ekf::Observation {
+        ekf::Observation {
+            id: None,
+            z: ekf::Measurement::RangeBearing { range, bearing },
+            noise: ekf::MeasurementNoise::Fixed(Matrix2::new(1e-4, 0.0, 0.0, 1e-4)),
+        }
+    }
+
+    #[test]
+    fn a_constructed_wrong_pairing_is_counted_in_the_row_and_the_totals() {
+        // Landmark 0 at (2, 0); the second scan's return at the same place is labelled as landmark 1 (as if
+        // landmark 1 stood where the filter's landmark from 0 is): the filter pairs it, which is a wrong pairing.
+        let truth = BTreeMap::from([(0, [2.0, 0.0]), (1, [2.0, 0.05])]);
+        let gospa = GospaParams {
+            cutoff: 1.0,
+            order: 2.0,
+        };
+        let mut m = Metrics::new(truth, 1, gospa, "nn", true);
+        let mut f = anonymous_filter();
+        let flags = Flags::default();
+        m.record(0, 0.0, &*f, Some([0.0; 3]), None, &[], &flags)
+            .expect("prior");
+        let scans = [
+            (
+                vec![seen_at(2.0, 0.0), seen_at(4.0, 1.0)],
+                vec![Label::Landmark(0), Label::Clutter],
+            ),
+            (vec![seen_at(2.0, 0.0)], vec![Label::Landmark(1)]),
+        ];
+        let mut rows = Vec::new();
+        for (k, (obs, labels)) in scans.iter().enumerate() {
+            let report = f.update(obs).expect("update");
+            rows.push(
+                m.record(
+                    k as u64 + 1,
+                    1.0,
+                    &*f,
+                    Some([0.0; 3]),
+                    Some(&report),
+                    labels,
+                    &flags,
+                )
+                .expect("record"),
+            );
+        }
+        assert_eq!((rows[0].clutter_accepted, rows[0].pairings_wrong), (1, 0));
+        assert_eq!((rows[1].pairings_wrong, rows[1].pairings_correct), (1, 0));
+        assert_eq!(m.verdicts().len(), 1);
+        let totals = m.finish(&*f).totals.association.expect("labelled");
+        assert_eq!(totals.landmark_observations, 2);
+        assert_eq!(totals.pairings_wrong, 1);
+        assert_eq!(totals.wrong_per_1000, Some(500.0));
+        assert_eq!(totals.method, "nn");
+        // Both filter landmarks are still tentative: nothing confirmed, so GOSPA sees two true landmarks missed.
+        assert_eq!(totals.gospa_missed, Some(1.0));
+        assert_eq!(totals.spurious_landmarks, 0);
+    }
+}

@@ -79,7 +79,10 @@ pub fn run(
 ) -> Result<RunResult, RunError> {
     let noise = &cfg.sensor_noise;
     let mut filter = build_filter(&cfg.filter, source.initial_pose())?;
-    let hide_ids = matches!(cfg.filter.config.association, ekf::Association::Anonymous(_));
+    let hide_ids = matches!(
+        cfg.filter.config.association,
+        ekf::Association::Anonymous(_)
+    );
     let mut metrics = Metrics::new(
         source.true_landmarks().clone(),
         cfg.output.map_nees_every,

@@ -267,7 +267,9 @@ impl Filter {
         }
         c.positive("filter.prior_variance", self.prior_variance);
         // The thresholds' rules live with the association and the landmark manager; reported at our keys.
-        if let Err(ekfslam_ekf::association::AssociationError::InvalidConfig { field, valid, .. }) =
+        if let Err(ekfslam_ekf::association::AssociationError::InvalidConfig {
+            field, valid, ..
+        }) =
             ekfslam_ekf::association::Gates::new(self.association_alpha, self.new_landmark_alpha)
         {
             let key = match field {
@@ -280,8 +282,9 @@ impl Filter {
             c.fail("filter.jcbb_node_budget", "must be >= 1");
         }
         let management = self.management();
-        if let Err(ekfslam_ekf::landmarks::ManagementError::InvalidConfig { field, valid, .. }) =
-            management.validate()
+        if let Err(ekfslam_ekf::landmarks::ManagementError::InvalidConfig {
+            field, valid, ..
+        }) = management.validate()
         {
             c.fail(format!("filter.{field}"), format!("must be {valid}"));
         }
@@ -512,5 +515,69 @@ mod tests {
         let v = assert_schema_keys(&s);
         assert_eq!(v[0].key, "world.landmarks.ids");
         assert!(v[0].message.contains("id 3 appears more than once"));
+    }
+
+    #[test]
+    fn association_rules_name_their_keys() {
+        // Thresholds out of range, reported at the [filter] keys through the library's own rules.
+        let mut s = square();
+        s.filter.association = Association::Jcbb;
+        s.filter.association_alpha = 1.5;
+        s.filter.jcbb_node_budget = 0;
+        s.filter.confirm_window = 1;
+        s.output.gospa_order = 0.5;
+        s.output.gospa_cutoff = 0.0;
+        let v = assert_schema_keys(&s);
+        let keys: Vec<&str> = v.iter().map(|p| p.key.as_str()).collect();
+        assert_eq!(
+            keys,
+            [
+                "filter.association_alpha",
+                "filter.jcbb_node_budget",
+                "filter.confirm_window",
+                "output.gospa_order",
+                "output.gospa_cutoff"
+            ],
+            "{v:#?}"
+        );
+        let mut s = square();
+        s.filter.new_landmark_alpha = 0.1; // wider than the pairing gate's alpha: not a wider gate
+        assert_eq!(assert_schema_keys(&s)[0].key, "filter.new_landmark_alpha");
+
+        // Only the standard filter associates without ids: refused, not silently run with known ids.
+        let mut s = square();
+        s.filter.association = Association::Nn;
+        s.filter.variant = Variant::Ukf;
+        let v = assert_schema_keys(&s);
+        assert_eq!(v.len(), 1, "{v:#?}");
+        assert_eq!(v[0].key, "filter.association");
+        assert!(
+            v[0].message.contains("standard filter only"),
+            "{}",
+            v[0].message
+        );
+
+        // Anonymous detections with an association: fine; with known ids: refused.
+        let mut s = square();
+        s.sensor.report_ids = false;
+        s.filter.association = Association::Gnn;
+        assert!(assert_schema_keys(&s).is_empty());
+        s.filter.association = Association::KnownIds;
+        assert_eq!(assert_schema_keys(&s)[0].key, "sensor.report_ids");
+    }
+
+    #[test]
+    fn hidden_data_set_ids_and_an_association_go_together() {
+        let mut s: Scenario =
+            toml::from_str(crate::builtins::scenario("freiburg").unwrap()).unwrap();
+        assert!(assert_schema_keys(&s).is_empty());
+        s.dataset.as_mut().unwrap().ids = Some(DatasetIds::Hidden);
+        let v = assert_schema_keys(&s);
+        assert_eq!(v.len(), 1, "{v:#?}");
+        assert_eq!(v[0].key, "dataset.ids");
+        s.filter.association = Association::Jcbb;
+        assert!(assert_schema_keys(&s).is_empty());
+        s.dataset.as_mut().unwrap().ids = None;
+        assert_eq!(assert_schema_keys(&s)[0].key, "filter.association");
     }
 }

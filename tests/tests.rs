@@ -2,6 +2,7 @@
 
 mod util;
 
+mod association;
 mod cli;
 mod datasets;
 mod installed;

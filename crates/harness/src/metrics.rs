@@ -325,10 +325,14 @@ impl Metrics {
         time: f64,
         filter: &dyn ekf::SlamFilter,
         true_pose: Option<[f64; 3]>,
-        report: Option<&ekf::UpdateReport>,
-        labels: &[Label],
+        scan: Option<(&ekf::UpdateReport, &[Label])>,
         flags: &Flags,
     ) -> Result<StepRow, ekf::FilterError> {
+        // The update's report, and each observation's truth label (never seen by the filter).
+        let (report, labels) = match scan {
+            Some((r, l)) => (Some(r), l),
+            None => (None, &[][..]),
+        };
         // Scored first: the map metrics below reach the truth through the origins it records.
         let mut score = ekfslam_eval::association::ScanScore::default();
         let (mut jcbb_nodes, mut jcbb_budget_exhausted) = (0, false);
@@ -669,7 +673,7 @@ mod tests {
         let mut m = Metrics::new(truth, 1, gospa, "nn", true);
         let mut f = anonymous_filter();
         let flags = Flags::default();
-        m.record(0, 0.0, &*f, Some([0.0; 3]), None, &[], &flags)
+        m.record(0, 0.0, &*f, Some([0.0; 3]), None, &flags)
             .expect("prior");
         let scans = [
             (
@@ -687,8 +691,7 @@ mod tests {
                     1.0,
                     &*f,
                     Some([0.0; 3]),
-                    Some(&report),
-                    labels,
+                    Some((&report, &labels[..])),
                     &flags,
                 )
                 .expect("record"),

@@ -101,7 +101,6 @@ pub fn run(
         &*filter,
         source.initial_truth(),
         None,
-        &[],
         &Flags::default(),
     )?;
     if let Some(r) = recorder.as_deref_mut() {
@@ -156,8 +155,7 @@ pub fn run(
             input.time,
             &*filter,
             input.true_pose,
-            Some(&report),
-            &labels,
+            Some((&report, &labels[..])),
             &Flags {
                 bumped: input.bumped,
                 gave_up: input.gave_up,

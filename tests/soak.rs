@@ -62,7 +62,7 @@ fn a_long_loop_closure_run_with_clutter_keeps_its_covariance_sound_and_its_memor
         let obs: Vec<_> = input
             .sightings
             .iter()
-            .map(|s| runner::observation(s, &cfg.sensor_noise))
+            .map(|s| runner::observation(s, &cfg.sensor_noise, false))
             .collect();
         filter.predict(&input.control).expect("predict");
         filter

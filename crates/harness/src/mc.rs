@@ -24,7 +24,7 @@ use serde::Serialize;
 
 use crate::app::{self, AppError, VERSION};
 use crate::lower::RunConfig;
-use crate::metrics::{StepRow, mean};
+use crate::metrics::{AssociationTotals, StepRow, mean};
 use crate::output::ResultFiles;
 use crate::runner::{self, RunOptions};
 use crate::scenario::Override;
@@ -298,6 +298,9 @@ pub struct McSummary {
     pub runs_with_bumps: usize,
     /// The seeds of the first [`BUMPED_SEEDS_LISTED`] runs with a bump (all are in `mc_runs.csv`).
     pub bumped_seeds: Vec<u64>,
+    /// Data association over the runs, when the source labels its observations.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub association: Option<McAssociation>,
     pub version: &'static str,
 }
 
@@ -308,6 +311,8 @@ pub struct McTiming {
     pub threads: usize,
     pub seconds: f64,
     pub runs_per_second: f64,
+    /// Mean over runs of `filter.update` per scan (association, correction, management), seconds.
+    pub update_s_per_scan: Option<f64>,
     pub version: &'static str,
 }
 
@@ -338,6 +343,10 @@ pub struct RunRow {
     pub waypoints_given_up: usize,
     pub map_nees_failures: usize,
     pub nis_failures: usize,
+    /// With `filter.association` other than `known_ids` (empty otherwise): wrong pairings, and landmarks confirmed
+    /// from clutter.
+    pub pairings_wrong: Option<usize>,
+    pub spurious_confirmed: Option<usize>,
 }
 
 /// The part of one run the statistics need.
@@ -345,6 +354,9 @@ struct RunTrace {
     rows: Vec<StepRow>,
     landmark_abs: Vec<[f64; 2]>,
     row: RunRow,
+    association: Option<AssociationTotals>,
+    /// `filter.update` per scan, seconds (timing: `mc_timing.json` only).
+    update_s_per_scan: Option<f64>,
 }
 
 impl RunTrace {
@@ -381,16 +393,13 @@ fn run_one(s: &RunConfig, run: usize, seed: u64) -> Result<RunTrace, AppError> {
             progress: None,
         },
     )?;
-    let truth = &r.metrics.truth;
     let totals = &r.metrics.totals;
+    // From the landmark report, whose truth is each landmark's own (through its origin when the filter
+    // associates without ids).
     let landmark_abs = totals
-        .landmarks
+        .landmark_report
         .iter()
-        .filter_map(|l| {
-            truth
-                .get(&l.id)
-                .map(|t| [(l.x - t[0]).abs(), (l.y - t[1]).abs()])
-        })
+        .filter_map(|l| Some([(l.est_x - l.true_x?).abs(), (l.est_y - l.true_y?).abs()]))
         .collect();
     let rows = r.metrics.rows;
     let avg = |st| average_per_dof(&rows, st);
@@ -410,9 +419,14 @@ fn run_one(s: &RunConfig, run: usize, seed: u64) -> Result<RunTrace, AppError> {
         waypoints_given_up: totals.waypoints_given_up,
         map_nees_failures: totals.map_nees_failures,
         nis_failures: totals.nis_failures,
+        pairings_wrong: totals.association.as_ref().map(|a| a.pairings_wrong),
+        spurious_confirmed: totals.association.as_ref().map(|a| a.spurious_confirmed),
     };
     Ok(RunTrace {
         rows,
+        association: totals.association.clone(),
+        update_s_per_scan: (r.timing.scans > 0)
+            .then(|| r.timing.update.as_secs_f64() / r.timing.scans as f64),
         landmark_abs,
         row,
     })
@@ -428,10 +442,17 @@ struct StudyTotals {
     averages: Vec<[Option<f64>; 4]>,
     runs_with_bumps: usize,
     bumped_seeds: Vec<u64>,
+    association: AssociationStudy,
+    update_s_per_scan: (f64, usize),
 }
 
 impl StudyTotals {
     fn add(&mut self, t: &RunTrace) {
+        self.association.add(t);
+        if let Some(u) = t.update_s_per_scan {
+            self.update_s_per_scan.0 += u;
+            self.update_s_per_scan.1 += 1;
+        }
         for r in t.rows.iter().skip(1) {
             if let Some(e) = r.position_error {
                 self.position_sq.0 += e * e;
@@ -480,6 +501,7 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
     let mode = QuantileMode::for_study(req.runs, s.steps);
     let mut steps = steps::StepAccumulator::new(mode, req.confidence);
     let mut totals = StudyTotals::default();
+    totals.association.setup = Some((mode, req.confidence));
     let mut faint = Vec::new();
     for start in (0..req.runs).step_by(RUN_BLOCK) {
         let end = (start + RUN_BLOCK).min(req.runs);
@@ -513,12 +535,16 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
     bar.finish_and_clear();
 
     let table = steps.finish();
-    let summary = summarise(&s, req, base, &totals, &table);
+    let summary = summarise(&s, req, base, &mut totals, &table);
     let timing = McTiming {
         runs: req.runs,
         threads: pool.current_num_threads(),
         seconds,
         runs_per_second: req.runs as f64 / seconds.max(1e-9),
+        update_s_per_scan: {
+            let (sum, n) = totals.update_s_per_scan;
+            (n > 0).then(|| sum / n as f64)
+        },
         version: VERSION,
     };
 
@@ -645,7 +671,7 @@ fn summarise(
     s: &RunConfig,
     req: &McRequest,
     base: u64,
-    totals: &StudyTotals,
+    totals: &mut StudyTotals,
     table: &StepTable,
 ) -> McSummary {
     let averages = Statistic::ALL.map(|st| {
@@ -706,8 +732,191 @@ fn summarise(
         landmark_mae_m: mae,
         runs_with_bumps: totals.runs_with_bumps,
         bumped_seeds: totals.bumped_seeds.clone(),
+        association: totals.association.summary(&statistics, level),
         statistics,
         version: VERSION,
+    }
+}
+
+/// Data association across the runs of a study (`mc_summary.json` → `association`): the per-run counts summed,
+/// and the consistency over the runs without a wrong pairing beside all runs (a wrong pairing makes NEES
+/// meaningless: this tells which effect one looks at).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct McAssociation {
+    pub method: String,
+    pub landmark_observations: usize,
+    pub pairings_correct: usize,
+    pub pairings_wrong: usize,
+    /// Wrong pairings per 1000 observations of true landmarks, pooled over the runs.
+    pub wrong_per_1000: Option<f64>,
+    pub clutter_accepted: usize,
+    pub clutter_paired: usize,
+    pub clutter_slots_adopted: usize,
+    pub missed_reobservations: usize,
+    /// Summed over the runs' final maps.
+    pub duplicate_landmarks: usize,
+    pub spurious_landmarks: usize,
+    /// Landmarks confirmed from clutter at any time, summed over runs.
+    pub spurious_confirmed: usize,
+    pub runs_without_wrong_pairing: usize,
+    /// Runs in which no landmark was ever confirmed from clutter, and their share.
+    pub runs_without_spurious: usize,
+    pub fraction_runs_without_spurious: f64,
+    pub runs_with_duplicates: usize,
+    /// Means over runs of the final GOSPA and its parts (c, p as in the runs).
+    pub mean_gospa: Option<f64>,
+    pub mean_gospa_localisation: Option<f64>,
+    pub mean_gospa_missed: Option<f64>,
+    pub mean_gospa_false: Option<f64>,
+    pub gospa_cutoff: Option<f64>,
+    pub gospa_order: Option<f64>,
+    pub jcbb_nodes_max: u64,
+    pub jcbb_budget_exhausted_scans: usize,
+    /// ANEES (pose, 3 dof) and map NEES per dof over all runs, and over the runs without a wrong pairing.
+    pub anees_pose_all_runs: Option<f64>,
+    pub anees_pose_without_wrong_pairings: Option<f64>,
+    pub anees_landmarks_all_runs: Option<f64>,
+    pub anees_landmarks_without_wrong_pairings: Option<f64>,
+}
+
+/// A study's association counts, summed over the runs in run-index order, and the NEES statistics of the runs
+/// without a wrong pairing, accumulated beside those of all runs (memory: one step table, four numbers a run).
+#[derive(Default)]
+struct AssociationStudy {
+    /// The first run's totals (method, GOSPA parameters); `None` while no run associated.
+    first: Option<AssociationTotals>,
+    runs: usize,
+    sums: [usize; 11],
+    gospa: [(f64, usize); 4],
+    jcbb_nodes_max: u64,
+    without_spurious: usize,
+    with_duplicates: usize,
+    /// The study's quantile mode and confidence, for the clean runs' step table.
+    setup: Option<(QuantileMode, f64)>,
+    clean: Option<(steps::StepAccumulator, Vec<[Option<f64>; 4]>)>,
+}
+
+impl AssociationStudy {
+    fn add(&mut self, t: &RunTrace) {
+        let Some(a) = &t.association else {
+            return;
+        };
+        if self.first.is_none() {
+            self.first = Some(a.clone());
+        }
+        self.runs += 1;
+        let counts = [
+            a.landmark_observations,
+            a.pairings_correct,
+            a.pairings_wrong,
+            a.clutter_accepted,
+            a.clutter_paired,
+            a.clutter_slots_adopted,
+            a.missed_reobservations,
+            a.duplicate_landmarks,
+            a.spurious_landmarks,
+            a.spurious_confirmed,
+            a.jcbb_budget_exhausted_scans,
+        ];
+        for (sum, c) in self.sums.iter_mut().zip(counts) {
+            *sum += c;
+        }
+        for (acc, g) in self.gospa.iter_mut().zip([
+            a.gospa,
+            a.gospa_localisation,
+            a.gospa_missed,
+            a.gospa_false,
+        ]) {
+            if let Some(g) = g {
+                acc.0 += g;
+                acc.1 += 1;
+            }
+        }
+        self.jcbb_nodes_max = self.jcbb_nodes_max.max(a.jcbb_nodes_max);
+        self.without_spurious += usize::from(a.spurious_confirmed == 0);
+        self.with_duplicates += usize::from(a.duplicate_landmarks > 0);
+        if a.pairings_wrong == 0 {
+            let (mode, confidence) = self.setup.unwrap_or((QuantileMode::Exact, 0.95));
+            let (steps, averages) = self
+                .clean
+                .get_or_insert_with(|| (steps::StepAccumulator::new(mode, confidence), Vec::new()));
+            steps.add_run(&t.rows);
+            averages.push(t.averages());
+        }
+    }
+
+    /// The study's association summary (once: the clean runs' step table is finished here).
+    fn summary(&mut self, statistics: &[StatSummary], level: f64) -> Option<McAssociation> {
+        let first = self.first.as_ref()?;
+        let [
+            observations,
+            correct,
+            wrong,
+            clutter_accepted,
+            clutter_paired,
+            adopted,
+            missed,
+            duplicates,
+            spurious,
+            spurious_confirmed,
+            budget_exhausted,
+        ] = self.sums;
+        let (runs_clean, pose_clean, map_clean) = match self.clean.take() {
+            Some((steps, averages)) => {
+                let table = steps.finish();
+                let judged = |st: Statistic| {
+                    let a: Vec<Option<f64>> = averages.iter().map(|a| a[st.index()]).collect();
+                    judge(
+                        st,
+                        &table.judged(st),
+                        table.steps_with_missing_runs(st),
+                        &a,
+                        level,
+                    )
+                };
+                (
+                    averages.len(),
+                    judged(Statistic::PoseNees).anees,
+                    judged(Statistic::MapNees).anees_per_dof,
+                )
+            }
+            None => (0, None, None),
+        };
+        let gospa = |i: usize| {
+            let (sum, n) = self.gospa[i];
+            (n > 0).then(|| sum / n as f64)
+        };
+        let get = |st: Statistic| statistics.iter().find(|s| s.statistic == st);
+        Some(McAssociation {
+            method: first.method.clone(),
+            landmark_observations: observations,
+            pairings_correct: correct,
+            pairings_wrong: wrong,
+            wrong_per_1000: (observations > 0).then(|| 1000.0 * wrong as f64 / observations as f64),
+            clutter_accepted,
+            clutter_paired,
+            clutter_slots_adopted: adopted,
+            missed_reobservations: missed,
+            duplicate_landmarks: duplicates,
+            spurious_landmarks: spurious,
+            spurious_confirmed,
+            runs_without_wrong_pairing: runs_clean,
+            runs_without_spurious: self.without_spurious,
+            fraction_runs_without_spurious: self.without_spurious as f64 / self.runs as f64,
+            runs_with_duplicates: self.with_duplicates,
+            mean_gospa: gospa(0),
+            mean_gospa_localisation: gospa(1),
+            mean_gospa_missed: gospa(2),
+            mean_gospa_false: gospa(3),
+            gospa_cutoff: Some(first.gospa_cutoff),
+            gospa_order: Some(first.gospa_order),
+            jcbb_nodes_max: self.jcbb_nodes_max,
+            jcbb_budget_exhausted_scans: budget_exhausted,
+            anees_pose_all_runs: get(Statistic::PoseNees).and_then(|s| s.anees),
+            anees_pose_without_wrong_pairings: pose_clean,
+            anees_landmarks_all_runs: get(Statistic::MapNees).and_then(|s| s.anees_per_dof),
+            anees_landmarks_without_wrong_pairings: map_clean,
+        })
     }
 }
 
@@ -844,6 +1053,44 @@ pub fn format_summary(s: &McSummary, t: &McTiming) -> String {
         s.verdict.name(),
         s.rule,
     ));
+    if let Some(a) = &s.association {
+        let g = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4}"));
+        out.push_str(&format!(
+            "\n  association ({}): {} correct, {} wrong ({} per 1000 obs.), {} missed re-obs.; runs without a wrong pairing: {}/{}\n  clutter accepted {} ({} paired, {} adopted); spurious landmarks {} (confirmed in the run: {}; runs without: {:.1} %); duplicates {}\n  final GOSPA (mean; c {} m, p {}): {} = loc {} + missed {} + false {} (p-th powers)\n  ANEES pose: {} all runs, {} without wrong pairings; map per dof: {} / {}\n  JCBB: at most {} nodes per scan, budget ran out in {} scan(s)\n",
+            a.method,
+            a.pairings_correct,
+            a.pairings_wrong,
+            g(a.wrong_per_1000),
+            a.missed_reobservations,
+            a.runs_without_wrong_pairing,
+            s.runs,
+            a.clutter_accepted,
+            a.clutter_paired,
+            a.clutter_slots_adopted,
+            a.spurious_landmarks,
+            a.spurious_confirmed,
+            100.0 * a.fraction_runs_without_spurious,
+            a.duplicate_landmarks,
+            a.gospa_cutoff.map_or("—".into(), |c| c.to_string()),
+            a.gospa_order.map_or("—".into(), |c| c.to_string()),
+            g(a.mean_gospa),
+            g(a.mean_gospa_localisation),
+            g(a.mean_gospa_missed),
+            g(a.mean_gospa_false),
+            g(a.anees_pose_all_runs),
+            g(a.anees_pose_without_wrong_pairings),
+            g(a.anees_landmarks_all_runs),
+            g(a.anees_landmarks_without_wrong_pairings),
+            a.jcbb_nodes_max,
+            a.jcbb_budget_exhausted_scans,
+        ));
+    }
+    if let Some(u) = t.update_s_per_scan {
+        out.push_str(&format!(
+            "  filter update per scan: {:.3} ms (mean over runs)\n",
+            1e3 * u
+        ));
+    }
     out
 }
 

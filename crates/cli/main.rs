@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use clap::{Args, Parser, Subcommand};
 use ekfslam_harness::recorder::Sink;
 use ekfslam_harness::scenario::Override;
-use ekfslam_harness::{app, export, mc};
+use ekfslam_harness::{app, compare, export, mc};
 
 /// `println!` that never panics: a closed pipe (`ekfslam list | head`) ends the program quietly with success, as
 /// other command-line tools do (every result file is already written when the summary is printed); any other write
@@ -51,6 +51,9 @@ enum Command {
     Run(RunArgs),
     /// Monte-Carlo consistency: M runs in parallel, average NEES/NIS per step against χ² bounds, a verdict.
     Mc(McArgs),
+    /// Filter variants side by side on the same worlds, noise and controls (the controller follows the truth):
+    /// per filter ANEES (mean and median run), share of steps inside the χ² bounds, RMSEs, time per step.
+    Compare(CompareArgs),
     /// Write a simulated run as a recorded data set (UTIAS MRCLAM or Freiburg format), full precision.
     Export(ExportArgs),
     /// Write a static report (report.html with inline SVG, and each figure as SVG and PNG) of a result folder.
@@ -105,6 +108,26 @@ struct McArgs {
     /// Exit with code 1 when the overall verdict is not `consistent`.
     #[arg(long)]
     check: bool,
+    #[command(flatten)]
+    viewer: ViewerArgs,
+}
+
+#[derive(Args)]
+struct CompareArgs {
+    #[command(flatten)]
+    select: ScenarioSelect,
+    /// Comma-separated filter variants: ekf (alias standard), ideal, fej, oc, iekf, ukf, eif.
+    #[arg(long, default_value = "ekf,fej,oc,ideal,ukf")]
+    filters: String,
+    /// Runs per filter M, the same seeds for every filter [default: 50; a data set is replayed once].
+    #[arg(long)]
+    runs: Option<usize>,
+    /// Worker threads (default: one per core). Results are bit-identical for any value.
+    #[arg(long)]
+    threads: Option<usize>,
+    /// Write compare.json, compare.csv, compare_timing.json, scenario.toml and <name>-compare.rrd here.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
     #[command(flatten)]
     viewer: ViewerArgs,
 }
@@ -195,6 +218,7 @@ fn main() -> ExitCode {
             Ok(code) => code,
             Err(e) => report(Err(e)),
         },
+        Command::Compare(args) => report(compare(args)),
         Command::Export(args) => report(export(args)),
         Command::Report { dir } => report(write_report(&dir)),
         Command::Calibrate(args) => report(calibrate(args)),
@@ -255,6 +279,30 @@ fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
     } else {
         ExitCode::SUCCESS
     })
+}
+
+fn compare(args: CompareArgs) -> anyhow::Result<()> {
+    let sel = args.select;
+    let req = compare::CompareRequest {
+        scenario: sel.scenario,
+        filters: args.filters,
+        runs: args.runs,
+        threads: args.threads,
+        seed: sel.seed,
+        steps: sel.steps,
+        sets: sel.sets,
+        out: args.out,
+        sink: args.viewer.sink(),
+        no_record: args.viewer.no_record,
+        progress: std::io::stdout().is_terminal(),
+    };
+    let outcome = compare::run(&req)?;
+    outln!(
+        "{}",
+        compare::format_summary(&outcome.summary, &outcome.timing)
+    );
+    print_outputs(&outcome.files, outcome.rrd.as_deref());
+    Ok(())
 }
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {

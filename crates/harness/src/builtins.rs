@@ -13,6 +13,10 @@ pub const SCENARIOS: &[(&str, &str)] = &[
         include_str!("../../../scenarios/loop_closure.toml"),
     ),
     ("freiburg", include_str!("../../../scenarios/freiburg.toml")),
+    (
+        "huang_circle",
+        include_str!("../../../scenarios/huang_circle.toml"),
+    ),
 ];
 
 /// The data files built-ins refer to, by their path relative to the built-ins' folder.
@@ -49,4 +53,33 @@ pub fn embedded_path(relative: &Path) -> PathBuf {
 pub fn embedded_data(p: &Path) -> Option<&'static str> {
     let rel = p.to_str()?.strip_prefix(PREFIX)?;
     DATA.iter().find(|(n, _)| *n == rel).map(|(_, t)| *t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ekfslam_sim as sim;
+
+    /// The shipped Huang map is the draw of Huang's rule with the scenario's own seed (the `huang_map` example of
+    /// `ekfslam-sim`), bit for bit: nobody picked it by hand.
+    #[test]
+    fn huang_circle_ships_the_draw_of_its_own_seed() {
+        let text = crate::scenario::ScenarioText {
+            name: "huang_circle".into(),
+            base: crate::scenario::load::Base::Builtin,
+            text: scenario("huang_circle").unwrap().to_string(),
+        };
+        let cfg = crate::lower::lower(&crate::scenario::load(&text, &[]).unwrap()).unwrap();
+        let setup = cfg.sim().unwrap();
+        let sim::LandmarkLayout::List(list) = &setup.config.world.landmarks else {
+            panic!("huang_circle ships a list layout")
+        };
+        let shipped: Vec<[f64; 2]> = list.iter().map(|l| l.position).collect();
+        let drawn = sim::ring_band(cfg.seed, [0.0, 10.0], 10.0, 20, [0.5, 5.0]);
+        assert_eq!(shipped.len(), 20);
+        for (a, b) in shipped.iter().zip(&drawn) {
+            assert_eq!((a[0].to_bits(), a[1].to_bits()), (b[0].to_bits(), b[1].to_bits()));
+        }
+        assert_eq!(setup.config.robot.noise, sim::NoiseMode::Odometry);
+    }
 }

@@ -4,6 +4,7 @@
 pub mod app;
 pub mod builtins;
 pub mod calibrate;
+pub mod compare;
 pub mod dataset;
 pub mod export;
 pub mod landmarks;

@@ -430,7 +430,10 @@ fn sim_setup(s: &Scenario) -> Result<SimSetup, LowerError> {
             initial_pose: to_sim_pose(pose_rad(s.robot.initial_pose)),
             initial_cov: diag_cov(s.robot.initial_sigma),
             alphas: s.robot.alphas,
-            noise: sim::NoiseMode::Actuation,
+            noise: match s.robot.noise {
+                scenario::RobotNoise::Actuation => sim::NoiseMode::Actuation,
+                scenario::RobotNoise::Odometry => sim::NoiseMode::Odometry,
+            },
         },
         sensor: sim::SensorConfig {
             kind: match sensor.kind {
@@ -708,5 +711,73 @@ duration = 5.0
             q.model(&z),
             ekf::MeasurementNoise::Fixed(Matrix2::identity() * (0.3 * 0.3))
         );
+    }
+
+    fn lowered_with(sets: &[crate::scenario::Override]) -> RunConfig {
+        let text = ScenarioText {
+            name: "t.toml".into(),
+            base: Base::Dir(PathBuf::new()),
+            text: TEXT.to_string(),
+        };
+        lower(&crate::scenario::load(&text, sets).unwrap()).unwrap()
+    }
+
+    /// `robot.noise` reaches the simulator, and the filter is told the odometry reading: under actuation noise the
+    /// command (the truth wanders), under odometry noise a noisy reading (the truth drives the command exactly).
+    #[test]
+    fn robot_noise_selects_where_the_motion_noise_enters() {
+        use crate::scenario::Override;
+        use crate::source::{SimSource, Source};
+        let actuation = lowered_with(&[]);
+        let odometry = lowered_with(&[Override::set("robot.noise", "\"odometry\"")]);
+        assert_eq!(actuation.sim().unwrap().config.robot.noise, sim::NoiseMode::Actuation);
+        assert_eq!(odometry.sim().unwrap().config.robot.noise, sim::NoiseMode::Odometry);
+        assert!(odometry.scenario_toml.contains("noise = \"odometry\""));
+        let first = |cfg: &RunConfig| {
+            let mut src = SimSource::new(cfg.sim().unwrap(), cfg.seed).unwrap();
+            let start = src.initial_truth().unwrap();
+            let step = src.next_step(start).unwrap();
+            let ekf::Control::Velocity { v, omega, .. } = step.control else {
+                panic!("a simulated source gives velocity controls")
+            };
+            (start, [v, omega], step.true_pose.unwrap())
+        };
+        let (a_start, a_u, a_end) = first(&actuation);
+        let (o_start, o_u, o_end) = first(&odometry);
+        // The plan's command (0.2 m/s, 10°/s): the filter gets it as is under actuation noise only.
+        let command = [0.2, 10f64.to_radians()];
+        assert_eq!(a_u, command);
+        assert!(o_u[0] != command[0] && o_u[1] != command[1]);
+        // Under odometry noise the truth executes the command: the exact arc from the start.
+        let exact = sim::arc_motion(
+            sim::Pose2 { x: o_start[0], y: o_start[1], theta: o_start[2] },
+            command[0],
+            command[1],
+            odometry.dt,
+        );
+        let tol = 1e-12;
+        assert!((o_end[0] - exact.x).abs() < tol && (o_end[1] - exact.y).abs() < tol);
+        assert!((o_end[2] - exact.theta).abs() < tol);
+        let wandered = sim::arc_motion(
+            sim::Pose2 { x: a_start[0], y: a_start[1], theta: a_start[2] },
+            command[0],
+            command[1],
+            actuation.dt,
+        );
+        assert!((a_end[2] - wandered.theta).abs() > tol);
+    }
+
+    #[test]
+    fn an_unknown_robot_noise_names_the_valid_ones() {
+        use crate::scenario::Override;
+        let text = ScenarioText {
+            name: "t.toml".into(),
+            base: Base::Dir(PathBuf::new()),
+            text: TEXT.to_string(),
+        };
+        let e = crate::scenario::load(&text, &[Override::set("robot.noise", "\"odometer\"")])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("actuation") && e.contains("odometry"), "{e}");
     }
 }

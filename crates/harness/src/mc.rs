@@ -282,11 +282,12 @@ pub struct McOutcome {
 }
 
 /// The part of one run the statistics need.
-struct RunTrace {
-    seed: u64,
-    rows: Vec<StepRow>,
-    bumped: bool,
-    landmark_abs: Vec<[f64; 2]>,
+pub(crate) struct RunTrace {
+    pub(crate) seed: u64,
+    pub(crate) rows: Vec<StepRow>,
+    pub(crate) bumped: bool,
+    /// |error| per axis of each mapped landmark with a truth, at the end of the run.
+    pub(crate) landmark_abs: Vec<[f64; 2]>,
 }
 
 impl RunTrace {
@@ -303,6 +304,15 @@ impl RunTrace {
 }
 
 fn run_one(s: &RunConfig, seed: u64) -> Result<RunTrace, AppError> {
+    run_traced(s, seed).map(|(trace, _)| trace)
+}
+
+/// One run of `s` with `seed`: its trace, and the runner's result it was taken from (totals, timing, the final
+/// filter) for commands that report more than the statistics (`compare`).
+pub(crate) fn run_traced(
+    s: &RunConfig,
+    seed: u64,
+) -> Result<(RunTrace, runner::RunResult), AppError> {
     let mut source = make_source(s, seed)?;
     let r = runner::run(
         s,
@@ -324,12 +334,13 @@ fn run_one(s: &RunConfig, seed: u64) -> Result<RunTrace, AppError> {
                 .map(|t| [(l.x - t[0]).abs(), (l.y - t[1]).abs()])
         })
         .collect();
-    Ok(RunTrace {
+    let trace = RunTrace {
         seed,
         bumped: totals.bumps > 0,
-        rows: r.metrics.rows,
+        rows: r.metrics.rows.clone(),
         landmark_abs,
-    })
+    };
+    Ok((trace, r))
 }
 
 /// Runs the Monte-Carlo study.
@@ -475,15 +486,15 @@ pub fn judge(
 }
 
 /// Per-step statistics across runs.
-struct StepTable {
-    steps: Vec<u64>,
+pub(crate) struct StepTable {
+    pub(crate) steps: Vec<u64>,
     runs: Vec<usize>,
     stats: Vec<[StepStat; 4]>,
     rmse: Vec<(Option<f64>, Option<f64>)>,
 }
 
 impl StepTable {
-    fn new(traces: &[RunTrace], confidence: f64) -> Self {
+    pub(crate) fn new(traces: &[RunTrace], confidence: f64) -> Self {
         let last = traces
             .iter()
             .filter_map(|t| t.rows.last().map(|r| r.step))
@@ -537,7 +548,7 @@ impl StepTable {
         table
     }
 
-    fn column(&self, st: Statistic) -> impl Iterator<Item = (u64, &StepStat)> {
+    pub(crate) fn column(&self, st: Statistic) -> impl Iterator<Item = (u64, &StepStat)> {
         let i = Statistic::ALL.iter().position(|s| *s == st).unwrap_or(0);
         self.steps
             .iter()
@@ -598,7 +609,7 @@ impl StepTable {
     }
 }
 
-fn summarise(
+pub(crate) fn summarise(
     s: &RunConfig,
     req: &McRequest,
     base: u64,

@@ -144,9 +144,12 @@ impl Source for SimSource {
             .unwrap_or_default();
         Some(StepInput {
             time: self.sim.time(),
+            // The reading, not the command: they are the same under actuation noise; under odometry noise the
+            // reading carries the noise. Its final rotation γ̂ is dropped (the filter's control has none): the
+            // heading then errs by ε_ω·dt only, which the filter's α-model matches when α5 = α6 = 0.
             control: ekf::Control::Velocity {
-                v: u.v,
-                omega: u.omega,
+                v: step.odometry.v,
+                omega: step.odometry.omega,
                 dt: self.dt,
             },
             sightings,

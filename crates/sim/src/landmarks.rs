@@ -69,6 +69,30 @@ pub(crate) fn generate(
     Ok(landmarks)
 }
 
+/// Huang, Mourikis and Roumeliotis's map rule (2010, §VI) for a circular path of `radius` about `center`:
+/// landmark i at an angle drawn uniformly in [0, 2π) and a distance d drawn uniformly in `offset` = [d_min, d_max]
+/// from the path, inside it (radius − d) for even i and outside (radius + d) for odd i, so half are on each side.
+/// Draws from the landmark stream of `seed` ([`RngStream::Landmarks`]), two numbers per landmark (angle, then
+/// distance), so a seed gives one map forever. Used to write a scenario's `list` layout once (the
+/// `huang_map` example), never at run time: every run and every tool then sees the same map.
+pub fn ring_band(
+    seed: u64,
+    center: [Real; 2],
+    radius: Real,
+    count: usize,
+    offset: [Real; 2],
+) -> Vec<[Real; 2]> {
+    let mut rng = crate::RngStream::Landmarks.rng(seed);
+    (0..count)
+        .map(|i| {
+            let angle = TAU * rng.random::<Real>();
+            let d = offset[0] + (offset[1] - offset[0]) * rng.random::<Real>();
+            let r = if i % 2 == 0 { radius - d } else { radius + d };
+            [center[0] + r * angle.cos(), center[1] + r * angle.sin()]
+        })
+        .collect()
+}
+
 /// `count` points evenly spaced along the perimeter of the arena shrunk by `inset`, starting at its lower-left
 /// corner and running counter-clockwise.
 fn boundary(min: [Real; 2], max: [Real; 2], count: usize, inset: Real) -> Vec<[Real; 2]> {
@@ -304,6 +328,24 @@ mod tests {
             }
         }
         assert!(cases > 20, "{cases} successful layouts compared");
+    }
+
+    #[test]
+    fn ring_band_puts_half_the_landmarks_inside_and_half_outside_within_the_band() {
+        let (c, radius) = ([0.0, 10.0], 10.0);
+        let points = ring_band(3, c, radius, 20, [0.5, 5.0]);
+        assert_eq!(points.len(), 20);
+        for (i, p) in points.iter().enumerate() {
+            let r = ((p[0] - c[0]).powi(2) + (p[1] - c[1]).powi(2)).sqrt();
+            let d = r - radius;
+            if i % 2 == 0 {
+                assert!((-5.0..=-0.5).contains(&d), "landmark {i} inside: {d}");
+            } else {
+                assert!((0.5..=5.0).contains(&d), "landmark {i} outside: {d}");
+            }
+        }
+        assert_eq!(points, ring_band(3, c, radius, 20, [0.5, 5.0]));
+        assert_ne!(points, ring_band(4, c, radius, 20, [0.5, 5.0]));
     }
 
     #[test]

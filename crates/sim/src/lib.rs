@@ -28,6 +28,7 @@ pub use config::{
     WorldConfig,
 };
 pub use error::{PoseSource, SimError};
+pub use landmarks::ring_band;
 pub use motion::{Odometry, arc_motion, motion_noise_variances};
 pub use rng::RngStream;
 pub use sensor::{Detection, DetectionSource, Measurement, Scan};

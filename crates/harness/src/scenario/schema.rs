@@ -119,6 +119,18 @@ pub struct Robot {
     pub initial_sigma: [f64; 3],
     /// Velocity-model noise α1…α6 (references.md §2): variances α1 v² + α2 ω², α3 v² + α4 ω², α5 v² + α6 ω².
     pub alphas: [f64; 6],
+    /// Where the α-noise enters: `actuation` (the truth executes the perturbed command, Thrun) or `odometry` (the
+    /// truth executes the command, the filter is told a noisy reading of it, Huang et al. and the UTIAS data).
+    pub noise: RobotNoise,
+}
+
+/// Where the robot's motion noise enters (`robot.noise`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RobotNoise {
+    #[default]
+    Actuation,
+    Odometry,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -400,6 +412,7 @@ impl Default for Robot {
             initial_pose: [0.0; 3],
             initial_sigma: [0.0; 3],
             alphas: [0.0; 6],
+            noise: RobotNoise::Actuation,
         }
     }
 }

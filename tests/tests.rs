@@ -3,6 +3,7 @@
 mod util;
 
 mod cli;
+mod compare;
 mod datasets;
 mod installed;
 mod mc;

@@ -1,0 +1,134 @@
+//! `ekfslam compare`: every filter on the same seeds and controls as a one-filter Monte-Carlo study, results
+//! independent of the thread count, and bad requests refused before anything is written.
+
+use crate::util::*;
+
+fn compare(dir: &std::path::Path, args: &[&str], out: &std::path::Path) -> serde_json::Value {
+    let mut a = vec!["compare"];
+    a.extend_from_slice(args);
+    a.extend_from_slice(&["--out", out.to_str().unwrap(), "--no-record"]);
+    ok(&ekfslam(dir, &a));
+    json(&out.join("compare.json"))
+}
+
+fn row<'a>(s: &'a serde_json::Value, filter: &str) -> &'a serde_json::Value {
+    s["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["filter"] == filter)
+        .unwrap_or_else(|| panic!("no row for {filter}: {s:#}"))
+}
+
+#[test]
+fn compare_results_are_byte_identical_for_any_thread_count() {
+    let dir = tmp();
+    // 3 filters × 3 runs = 9 jobs: they do not divide evenly among 2 or 4 threads.
+    for t in ["1", "2", "4"] {
+        let out = dir.path().join(format!("t{t}"));
+        compare(
+            dir.path(),
+            &["huang_circle", "--filters", "ekf,ideal,ukf", "--runs", "3", "--steps", "120", "--threads", t],
+            &out,
+        );
+    }
+    for f in ["compare.json", "compare.csv", "scenario.toml"] {
+        let a = std::fs::read(dir.path().join("t1").join(f)).unwrap();
+        for t in ["t2", "t4"] {
+            let b = std::fs::read(dir.path().join(t).join(f)).unwrap();
+            assert_eq!(a, b, "{f} differs between --threads 1 and {t}");
+        }
+    }
+}
+
+/// Each filter's line is exactly what `ekfslam mc` gives for that filter alone with the controller on the truth:
+/// the same seeds, worlds, noise and controls, and mc's own statistics (no second implementation).
+#[test]
+fn each_filter_matches_its_own_monte_carlo_study_on_the_same_seeds() {
+    let dir = tmp();
+    let s = compare(
+        dir.path(),
+        &["square", "--filters", "ekf,fej", "--runs", "4", "--steps", "150"],
+        &dir.path().join("cmp"),
+    );
+    assert!(s["controller"].as_str().unwrap().starts_with("the truth"));
+    for (filter, variant) in [("ekf", "standard"), ("fej", "fej")] {
+        let out = dir.path().join(format!("mc-{filter}"));
+        let set = format!("filter.variant={variant}");
+        ok(&ekfslam(
+            dir.path(),
+            &[
+                "mc", "square", "--runs", "4", "--steps", "150", "--set", &set, "--set",
+                "controller.follow=truth", "--out", out.to_str().unwrap(), "--no-record",
+            ],
+        ));
+        let m = json(&out.join("mc_summary.json"));
+        let r = row(&s, filter);
+        assert_eq!(r["pose_anees"], m["anees_pose"], "{filter}");
+        assert_eq!(r["pose_fraction_in_bounds"], m["fraction_in_bounds"], "{filter}");
+        assert_eq!(r["position_rmse_m"], m["position_rmse_m"], "{filter}");
+        assert_eq!(s["seeds"], m["seeds"]);
+    }
+    // Different filters do give different numbers (the table is not one filter repeated).
+    assert_ne!(row(&s, "ekf")["pose_anees"], row(&s, "fej")["pose_anees"]);
+}
+
+/// The information form is the EKF rewritten: on the same seeds its figures agree to round-off.
+#[test]
+fn eif_and_ekf_agree_in_the_comparison() {
+    let dir = tmp();
+    let s = compare(
+        dir.path(),
+        &["huang_circle", "--filters", "ekf,eif", "--runs", "2", "--steps", "300"],
+        &dir.path().join("cmp"),
+    );
+    for key in ["pose_anees", "position_rmse_m", "landmark_rmse_m"] {
+        let a = row(&s, "ekf")[key].as_f64().unwrap();
+        let b = row(&s, "eif")[key].as_f64().unwrap();
+        assert!((a - b).abs() <= 1e-9 * a.abs(), "{key}: ekf {a}, eif {b}");
+    }
+}
+
+#[test]
+fn bad_comparisons_are_refused_naming_the_problem_and_write_nothing() {
+    let dir = tmp();
+    let out = dir.path().join("never");
+    let freiburg = scenario("freiburg").display().to_string();
+    let cases: [(&[&str], &[&str]); 4] = [
+        (&["square", "--filters", "ekf,fjx"], &["\"fjx\"", "ekf, ideal, fej"]),
+        (&["square", "--filters", "ekf,standard"], &["ekf twice"]),
+        (&[freiburg.as_str(), "--filters", "ekf", "--runs", "3"], &["one run"]),
+        (&["square", "--set", "noise_free=true", "--runs", "3"], &["noise-free"]),
+    ];
+    for (extra, expected) in cases {
+        let mut args = vec!["compare"];
+        args.extend_from_slice(extra);
+        args.extend_from_slice(&["--out", out.to_str().unwrap()]);
+        let o = ekfslam(dir.path(), &args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        for x in expected {
+            assert!(e.contains(x), "{args:?}: {e}");
+        }
+    }
+    assert!(!out.exists());
+}
+
+/// A data set is compared in one run; the ideal reference needs a true trajectory, which Freiburg lacks.
+#[test]
+fn a_data_set_is_compared_in_one_run_and_the_ideal_reference_needs_its_truth() {
+    let dir = tmp();
+    let freiburg = scenario("freiburg").display().to_string();
+    let s = compare(
+        dir.path(),
+        &[&freiburg, "--filters", "ekf,fej", "--steps", "60"],
+        &dir.path().join("cmp"),
+    );
+    assert_eq!(s["runs"], 1);
+    assert_eq!(s["rows"].as_array().unwrap().len(), 2);
+    let o = ekfslam(
+        dir.path(),
+        &["compare", &freiburg, "--filters", "ekf,ideal", "--steps", "60", "--no-record"],
+    );
+    assert!(!o.status.success() && stderr(&o).contains("ideal"), "{}", stderr(&o));
+}

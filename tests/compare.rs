@@ -28,7 +28,17 @@ fn compare_results_are_byte_identical_for_any_thread_count() {
         let out = dir.path().join(format!("t{t}"));
         compare(
             dir.path(),
-            &["huang_circle", "--filters", "ekf,ideal,ukf", "--runs", "3", "--steps", "120", "--threads", t],
+            &[
+                "huang_circle",
+                "--filters",
+                "ekf,ideal,ukf",
+                "--runs",
+                "3",
+                "--steps",
+                "120",
+                "--threads",
+                t,
+            ],
             &out,
         );
     }
@@ -48,7 +58,15 @@ fn each_filter_matches_its_own_monte_carlo_study_on_the_same_seeds() {
     let dir = tmp();
     let s = compare(
         dir.path(),
-        &["square", "--filters", "ekf,fej", "--runs", "4", "--steps", "150"],
+        &[
+            "square",
+            "--filters",
+            "ekf,fej",
+            "--runs",
+            "4",
+            "--steps",
+            "150",
+        ],
         &dir.path().join("cmp"),
     );
     assert!(s["controller"].as_str().unwrap().starts_with("the truth"));
@@ -58,14 +76,28 @@ fn each_filter_matches_its_own_monte_carlo_study_on_the_same_seeds() {
         ok(&ekfslam(
             dir.path(),
             &[
-                "mc", "square", "--runs", "4", "--steps", "150", "--set", &set, "--set",
-                "controller.follow=truth", "--out", out.to_str().unwrap(), "--no-record",
+                "mc",
+                "square",
+                "--runs",
+                "4",
+                "--steps",
+                "150",
+                "--set",
+                &set,
+                "--set",
+                "controller.follow=truth",
+                "--out",
+                out.to_str().unwrap(),
+                "--no-record",
             ],
         ));
         let m = json(&out.join("mc_summary.json"));
         let r = row(&s, filter);
         assert_eq!(r["pose_anees"], m["anees_pose"], "{filter}");
-        assert_eq!(r["pose_fraction_in_bounds"], m["fraction_in_bounds"], "{filter}");
+        assert_eq!(
+            r["pose_fraction_in_bounds"], m["fraction_in_bounds"],
+            "{filter}"
+        );
         assert_eq!(r["position_rmse_m"], m["position_rmse_m"], "{filter}");
         assert_eq!(s["seeds"], m["seeds"]);
     }
@@ -79,7 +111,15 @@ fn eif_and_ekf_agree_in_the_comparison() {
     let dir = tmp();
     let s = compare(
         dir.path(),
-        &["huang_circle", "--filters", "ekf,eif", "--runs", "2", "--steps", "300"],
+        &[
+            "huang_circle",
+            "--filters",
+            "ekf,eif",
+            "--runs",
+            "2",
+            "--steps",
+            "300",
+        ],
         &dir.path().join("cmp"),
     );
     for key in ["pose_anees", "position_rmse_m", "landmark_rmse_m"] {
@@ -94,11 +134,25 @@ fn bad_comparisons_are_refused_naming_the_problem_and_write_nothing() {
     let dir = tmp();
     let out = dir.path().join("never");
     let freiburg = scenario("freiburg").display().to_string();
-    let cases: [(&[&str], &[&str]); 4] = [
-        (&["square", "--filters", "ekf,fjx"], &["\"fjx\"", "ekf, ideal, fej"]),
+    let cases: [(&[&str], &[&str]); 5] = [
+        // The information form needs a positive-definite prior; square's is zero.
+        (
+            &["square", "--filters", "ekf,eif"],
+            &["filter eif failed", "positive definite"],
+        ),
+        (
+            &["square", "--filters", "ekf,fjx"],
+            &["\"fjx\"", "ekf, ideal, fej"],
+        ),
         (&["square", "--filters", "ekf,standard"], &["ekf twice"]),
-        (&[freiburg.as_str(), "--filters", "ekf", "--runs", "3"], &["one run"]),
-        (&["square", "--set", "noise_free=true", "--runs", "3"], &["noise-free"]),
+        (
+            &[freiburg.as_str(), "--filters", "ekf", "--runs", "3"],
+            &["one run"],
+        ),
+        (
+            &["square", "--set", "noise_free=true", "--runs", "3"],
+            &["noise-free"],
+        ),
     ];
     for (extra, expected) in cases {
         let mut args = vec!["compare"];
@@ -128,7 +182,19 @@ fn a_data_set_is_compared_in_one_run_and_the_ideal_reference_needs_its_truth() {
     assert_eq!(s["rows"].as_array().unwrap().len(), 2);
     let o = ekfslam(
         dir.path(),
-        &["compare", &freiburg, "--filters", "ekf,ideal", "--steps", "60", "--no-record"],
+        &[
+            "compare",
+            &freiburg,
+            "--filters",
+            "ekf,ideal",
+            "--steps",
+            "60",
+            "--no-record",
+        ],
     );
-    assert!(!o.status.success() && stderr(&o).contains("ideal"), "{}", stderr(&o));
+    assert!(
+        !o.status.success() && stderr(&o).contains("ideal"),
+        "{}",
+        stderr(&o)
+    );
 }

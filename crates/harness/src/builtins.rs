@@ -78,7 +78,10 @@ mod tests {
         let drawn = sim::ring_band(cfg.seed, [0.0, 10.0], 10.0, 20, [0.5, 5.0]);
         assert_eq!(shipped.len(), 20);
         for (a, b) in shipped.iter().zip(&drawn) {
-            assert_eq!((a[0].to_bits(), a[1].to_bits()), (b[0].to_bits(), b[1].to_bits()));
+            assert_eq!(
+                (a[0].to_bits(), a[1].to_bits()),
+                (b[0].to_bits(), b[1].to_bits())
+            );
         }
         assert_eq!(setup.config.robot.noise, sim::NoiseMode::Odometry);
     }

@@ -22,6 +22,7 @@ use crate::app::{self, AppError, VERSION};
 use crate::lower::RunConfig;
 use crate::mc::{self, McSummary, RunTrace, StatSummary, Statistic, StepTable};
 use crate::output::ResultFiles;
+use crate::runner;
 use crate::scenario::Override;
 use crate::source::make_source;
 
@@ -57,6 +58,13 @@ pub enum CompareError {
         "--runs {0} for a data set: a recorded log is the same in every replay, so it is compared in one run"
     )]
     DataSetRuns(usize),
+    /// One filter failed on one run; the comparison stops (a filter that cannot run has no row to show).
+    #[error("filter {filter} failed on the run with seed {seed}: {error}")]
+    Filter {
+        filter: &'static str,
+        seed: u64,
+        error: AppError,
+    },
     #[error(transparent)]
     App(#[from] AppError),
 }
@@ -182,8 +190,16 @@ struct FilterRuns {
     kind: ekf::FilterKind,
     cfg: RunConfig,
     traces: Vec<RunTrace>,
-    /// Per run: aligned landmark RMSE, alignment rotation (degrees), compute seconds per step.
-    aligned: Vec<(Option<f64>, Option<f64>, Option<f64>)>,
+    extras: Vec<RunExtras>,
+}
+
+/// What a run gives beyond its trace.
+struct RunExtras {
+    landmark_rmse_aligned_m: Option<f64>,
+    alignment_rotation_deg: Option<f64>,
+    seconds_per_step: Option<f64>,
+    /// The final map's landmark positions (for the recording).
+    map: Vec<[f64; 2]>,
 }
 
 /// Runs per filter of a simulated scenario when `--runs` is not given.
@@ -233,7 +249,19 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
         })
         .collect();
     // Fail early (before any thread starts or file is written) if the scenario cannot be set up.
-    make_source(&base_cfg, seeds[0]).map_err(|e| app::setup_error(&req.scenario, e))?;
+    let source =
+        make_source(&base_cfg, seeds[0]).map_err(|e| app::setup_error(&req.scenario, e))?;
+    let world = source.world_view();
+    // A filter that cannot start (the information form with a singular prior) is named before any run.
+    for c in &cfgs {
+        runner::build_filter(&c.filter, source.initial_pose()).map_err(|e| {
+            CompareError::Filter {
+                filter: c.filter.kind.name(),
+                seed: seeds[0],
+                error: AppError::Run(runner::RunError::Filter(e)),
+            }
+        })?;
+    }
 
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(req.threads.unwrap_or(0))
@@ -249,20 +277,24 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
     let results: Vec<_> = pool.install(|| {
         jobs.par_iter()
             .map(|&(f, seed)| {
-                let r = mc::run_traced(&cfgs[f], seed).map(|(trace, result)| {
-                    let frame = &result.metrics.totals.frame;
-                    let t = result.timing;
-                    let per_step =
-                        (t.steps > 0).then(|| t.compute.as_secs_f64() / t.steps as f64);
-                    (
-                        trace,
-                        (
-                            frame.landmark_rmse_aligned_m,
-                            frame.landmark_alignment_rotation_deg,
-                            per_step,
-                        ),
-                    )
-                });
+                let r = mc::run_traced(&cfgs[f], seed)
+                    .map_err(|error| CompareError::Filter {
+                        filter: kinds[f].name(),
+                        seed,
+                        error,
+                    })
+                    .map(|(trace, result)| {
+                        let totals = &result.metrics.totals;
+                        let t = result.timing;
+                        let extras = RunExtras {
+                            landmark_rmse_aligned_m: totals.frame.landmark_rmse_aligned_m,
+                            alignment_rotation_deg: totals.frame.landmark_alignment_rotation_deg,
+                            seconds_per_step: (t.steps > 0)
+                                .then(|| t.compute.as_secs_f64() / t.steps as f64),
+                            map: totals.landmarks.iter().map(|l| [l.x, l.y]).collect(),
+                        };
+                        (trace, extras)
+                    });
                 bar.inc(1);
                 r
             })
@@ -276,12 +308,12 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
         .iter()
         .zip(cfgs)
         .map(|(&kind, cfg)| {
-            let (traces, aligned) = results.by_ref().take(seeds.len()).unzip();
+            let (traces, extras) = results.by_ref().take(seeds.len()).unzip();
             FilterRuns {
                 kind,
                 cfg,
                 traces,
-                aligned,
+                extras,
             }
         })
         .collect();
@@ -330,7 +362,9 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
             .iter()
             .map(|f| FilterTiming {
                 filter: f.kind.name(),
-                seconds_per_step: crate::metrics::mean(f.aligned.iter().filter_map(|a| a.2)),
+                seconds_per_step: crate::metrics::mean(
+                    f.extras.iter().filter_map(|e| e.seconds_per_step),
+                ),
             })
             .collect(),
         version: VERSION,
@@ -348,7 +382,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
     );
     let files = req.out.as_deref().map(ResultFiles::create).transpose()?;
     let rrd = match &sink {
-        Some(sink) => record(&base_cfg, sink, &filters, &judged)?,
+        Some(sink) => record(&base_cfg, sink, &world, &filters, &judged)?,
         None => None,
     };
     let files = match files {
@@ -409,7 +443,9 @@ fn row(f: &FilterRuns, s: &McSummary) -> CompareRow {
         filter: f.kind.name(),
         runs: s.runs,
         pose_anees: s.anees_pose,
-        pose_anees_median_run: pose.and_then(|p| p.run_average_per_dof_median).map(|v| 3.0 * v),
+        pose_anees_median_run: pose
+            .and_then(|p| p.run_average_per_dof_median)
+            .map(|v| 3.0 * v),
         pose_bounds_lo: s.bounds[0],
         pose_bounds_hi: s.bounds[1],
         pose_fraction_in_bounds: s.fraction_in_bounds,
@@ -420,8 +456,14 @@ fn row(f: &FilterRuns, s: &McSummary) -> CompareRow {
         position_rmse_m: s.position_rmse_m,
         heading_rmse_rad: s.heading_rmse_rad,
         landmark_rmse_m: crate::metrics::mean(errors).map(f64::sqrt),
-        landmark_rmse_aligned_m: crate::metrics::mean(f.aligned.iter().filter_map(|a| a.0)),
-        map_rotation_deg: crate::metrics::mean(f.aligned.iter().filter_map(|a| a.1.map(f64::abs))),
+        landmark_rmse_aligned_m: crate::metrics::mean(
+            f.extras.iter().filter_map(|e| e.landmark_rmse_aligned_m),
+        ),
+        map_rotation_deg: crate::metrics::mean(
+            f.extras
+                .iter()
+                .filter_map(|e| e.alignment_rotation_deg.map(f64::abs)),
+        ),
         runs_with_bumps: s.runs_with_bumps,
     }
 }
@@ -439,11 +481,13 @@ fn progress_bar(len: u64, show: bool) -> indicatif::ProgressBar {
     bar
 }
 
-/// The recording: for each filter and statistic, its M-run average with the bounds under
-/// `plots/mc/<statistic>-<filter>` (one panel each, in the Monte-Carlo tab).
+/// The recording: per statistic one plot shared by every filter (its M-run average in the filter's colour, under
+/// `plots/mc/<statistic>/filters/<filter>`, with the bounds), and the world with each filter's trajectory and final
+/// map of run 0 beside the truth (`world/compare/<filter>`).
 fn record(
     cfg: &RunConfig,
     sink: &rec::Sink,
+    world: &rec::WorldView,
     filters: &[FilterRuns],
     judged: &[(StepTable, McSummary)],
 ) -> Result<Option<PathBuf>, CompareError> {
@@ -460,9 +504,21 @@ fn record(
         filters.first().map_or(0, |f| f.traces.len()),
         cfg.seed
     ))?;
-    for (f, (table, _)) in filters.iter().zip(judged) {
-        for st in Statistic::ALL {
-            let per_dof = matches!(st, Statistic::MapNees | Statistic::Nis);
+    let boundary = if cfg.sim().is_some() {
+        rec::Boundary::Walls
+    } else {
+        rec::Boundary::Extent
+    };
+    r.log_world_with(world, boundary)?;
+    for st in Statistic::ALL {
+        // Map NEES and NIS change dof as the map grows: shown per dof, as `mc` shows them.
+        let per_dof = matches!(st, Statistic::MapNees | Statistic::Nis);
+        let name = if per_dof {
+            format!("{}_per_dof", st.name())
+        } else {
+            st.name().to_string()
+        };
+        for (index, (f, (table, _))) in filters.iter().zip(judged).enumerate() {
             let triples: Vec<Option<(f64, f64, f64)>> = table
                 .column(st)
                 .map(|(_, v)| {
@@ -473,19 +529,51 @@ fn record(
                     }
                 })
                 .collect();
-            let name = if per_dof {
-                format!("{}_per_dof-{}", st.name(), f.kind.name())
-            } else {
-                format!("{}-{}", st.name(), f.kind.name())
+            let part = |k: usize| -> Vec<Option<f64>> {
+                triples
+                    .iter()
+                    .map(|t| t.map(|t| [t.0, t.1, t.2][k]))
+                    .collect()
             };
-            r.log_mc_series(&rec::McSeries {
+            // Every filter sees the same sightings, so the dof (and the bounds) are the same: drawn once.
+            if index == 0 {
+                r.log_mc_bounds(&name, &table.steps, &part(1), &part(2))?;
+            }
+            r.log_compare_series(&rec::CompareSeries {
                 name: &name,
+                filter: f.kind.name(),
+                index,
                 steps: &table.steps,
-                mean: &triples.iter().map(|t| t.map(|t| t.0)).collect::<Vec<_>>(),
-                lo: &triples.iter().map(|t| t.map(|t| t.1)).collect::<Vec<_>>(),
-                hi: &triples.iter().map(|t| t.map(|t| t.2)).collect::<Vec<_>>(),
+                mean: &part(0),
             })?;
         }
+    }
+    if let Some(first) = filters.first().and_then(|f| f.traces.first()) {
+        let truth: Vec<[f64; 2]> = first
+            .rows
+            .iter()
+            .filter_map(|row| row.true_pose().map(|p| [p[0], p[1]]))
+            .collect();
+        r.log_compare_truth(&truth)?;
+    }
+    for (index, f) in filters.iter().enumerate() {
+        let (Some(trace), Some(extras)) = (f.traces.first(), f.extras.first()) else {
+            continue;
+        };
+        let trajectory: Vec<[f64; 2]> = trace
+            .rows
+            .iter()
+            .map(|row| {
+                let p = row.est_pose();
+                [p[0], p[1]]
+            })
+            .collect();
+        r.log_compare_map(&rec::CompareMap {
+            filter: f.kind.name(),
+            index,
+            trajectory: &trajectory,
+            landmarks: &extras.map,
+        })?;
     }
     Ok(r.finish()?)
 }
@@ -574,13 +662,19 @@ mod tests {
         let k = parse_filters("ekf, fej,oc,ideal,ukf").unwrap();
         let names: Vec<&str> = k.iter().map(|k| k.name()).collect();
         assert_eq!(names, ["ekf", "fej", "oc", "ideal", "ukf"]);
-        assert_eq!(parse_filters("standard").unwrap(), [ekf::FilterKind::Standard]);
+        assert_eq!(
+            parse_filters("standard").unwrap(),
+            [ekf::FilterKind::Standard]
+        );
     }
 
     #[test]
     fn a_bad_filter_list_names_the_bad_filter_and_the_valid_ones() {
         let e = parse_filters("ekf,fjе").unwrap_err().to_string();
-        assert!(e.contains("fjе") && e.contains("fej") && e.contains("ukf"), "{e}");
+        assert!(
+            e.contains("fjе") && e.contains("fej") && e.contains("ukf"),
+            "{e}"
+        );
         let e = parse_filters("ekf,standard").unwrap_err().to_string();
         assert!(e.contains("ekf twice"), "{e}");
         let e = parse_filters(" , ").unwrap_err().to_string();

@@ -730,8 +730,14 @@ duration = 5.0
         use crate::source::{SimSource, Source};
         let actuation = lowered_with(&[]);
         let odometry = lowered_with(&[Override::set("robot.noise", "\"odometry\"")]);
-        assert_eq!(actuation.sim().unwrap().config.robot.noise, sim::NoiseMode::Actuation);
-        assert_eq!(odometry.sim().unwrap().config.robot.noise, sim::NoiseMode::Odometry);
+        assert_eq!(
+            actuation.sim().unwrap().config.robot.noise,
+            sim::NoiseMode::Actuation
+        );
+        assert_eq!(
+            odometry.sim().unwrap().config.robot.noise,
+            sim::NoiseMode::Odometry
+        );
         assert!(odometry.scenario_toml.contains("noise = \"odometry\""));
         let first = |cfg: &RunConfig| {
             let mut src = SimSource::new(cfg.sim().unwrap(), cfg.seed).unwrap();
@@ -750,7 +756,11 @@ duration = 5.0
         assert!(o_u[0] != command[0] && o_u[1] != command[1]);
         // Under odometry noise the truth executes the command: the exact arc from the start.
         let exact = sim::arc_motion(
-            sim::Pose2 { x: o_start[0], y: o_start[1], theta: o_start[2] },
+            sim::Pose2 {
+                x: o_start[0],
+                y: o_start[1],
+                theta: o_start[2],
+            },
             command[0],
             command[1],
             odometry.dt,
@@ -759,7 +769,11 @@ duration = 5.0
         assert!((o_end[0] - exact.x).abs() < tol && (o_end[1] - exact.y).abs() < tol);
         assert!((o_end[2] - exact.theta).abs() < tol);
         let wandered = sim::arc_motion(
-            sim::Pose2 { x: a_start[0], y: a_start[1], theta: a_start[2] },
+            sim::Pose2 {
+                x: a_start[0],
+                y: a_start[1],
+                theta: a_start[2],
+            },
             command[0],
             command[1],
             actuation.dt,

@@ -148,6 +148,28 @@ pub struct StepFrame<'a> {
     pub events: &'a [Event],
 }
 
+/// One filter's Monte-Carlo average in a comparison plot shared by every filter, one value per step.
+#[derive(Clone, Copy, Debug)]
+pub struct CompareSeries<'a> {
+    /// The shared plot: a Monte-Carlo series name (see [`McSeries::name`]).
+    pub name: &'a str,
+    /// The filter, one entity path part like `name`.
+    pub filter: &'a str,
+    /// The filter's position in the comparison: its colour ([`style::compare_colour`]).
+    pub index: usize,
+    pub steps: &'a [u64],
+    pub mean: &'a [Option<Real>],
+}
+
+/// One filter's final picture in a comparison: its estimated trajectory and map (of one run).
+#[derive(Clone, Copy, Debug)]
+pub struct CompareMap<'a> {
+    pub filter: &'a str,
+    pub index: usize,
+    pub trajectory: &'a [[Real; 2]],
+    pub landmarks: &'a [[Real; 2]],
+}
+
 /// A Monte-Carlo average over runs with its confidence bounds, one value per step (`None` where undefined).
 #[derive(Clone, Copy, Debug)]
 pub struct McSeries<'a> {

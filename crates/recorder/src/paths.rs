@@ -33,6 +33,9 @@ pub const MAP_NEES_BOUND_HI: &str = "plots/nees_map/bound_hi";
 pub const NIS: &str = "plots/nis/stacked";
 pub const NIS_BOUND_LO: &str = "plots/nis/bound_lo";
 pub const NIS_BOUND_HI: &str = "plots/nis/bound_hi";
+/// A comparison's paths, one child per filter: `world/compare/<filter>/{trajectory,landmarks}`, and the true
+/// trajectory at `world/compare/truth`.
+pub const COMPARE: &str = "world/compare";
 /// Monte-Carlo series live under `plots/mc/<name>/{mean,lo,hi}` and `plots/mc/<name>/runs/<i>`.
 pub const MC: &str = "plots/mc";
 
@@ -54,6 +57,16 @@ pub fn landmark_cov(id: u64) -> String {
 /// `plots/mc/<name>/<part>` for `part` in `mean`, `lo`, `hi`.
 pub fn mc_series(name: &str, part: &str) -> String {
     format!("{MC}/{name}/{part}")
+}
+
+/// `plots/mc/<name>/filters/<filter>`: one filter's line in a comparison plot.
+pub fn mc_filter(name: &str, filter: &str) -> String {
+    format!("{MC}/{name}/filters/{filter}")
+}
+
+/// `world/compare/<filter>/<part>` for `part` in `trajectory`, `landmarks`.
+pub fn compare_world(filter: &str, part: &str) -> String {
+    format!("{COMPARE}/{filter}/{part}")
 }
 
 /// `plots/mc/<name>/runs/<run_index>`.

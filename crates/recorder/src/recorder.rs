@@ -19,8 +19,8 @@ use crate::sink::{self, Sink};
 use crate::style::{self, Rgba};
 use crate::trajectory::Trajectory;
 use crate::{
-    Boundary, EventLevel, McSeries, Real, RecorderError, StepConsistency, StepFrame, WorldView,
-    paths,
+    Boundary, CompareMap, CompareSeries, EventLevel, McSeries, Real, RecorderError,
+    StepConsistency, StepFrame, WorldView, paths,
 };
 
 /// Segments of a drawn covariance ellipse or circle.
@@ -360,6 +360,76 @@ impl Recorder {
             self.send_scalar_column(path, series.steps, values)?;
         }
         self.note_mc_name(series.name)
+    }
+
+    /// Logs one filter's average of a comparison under `plots/mc/<name>/filters/<filter>`, in the filter's
+    /// colour, on the plot every filter of the comparison shares (give its bounds with
+    /// [`log_mc_bounds`](Self::log_mc_bounds)).
+    pub fn log_compare_series(&mut self, series: &CompareSeries) -> Result<(), RecorderError> {
+        check_series_name(series.name)?;
+        check_series_name(series.filter)?;
+        check_lengths(series.name, "mean", series.steps, series.mean)?;
+        let path = paths::mc_filter(series.name, series.filter);
+        self.style_series(
+            &path,
+            series.filter,
+            style::compare_colour(series.index),
+            style::WIDTH_MEAN,
+            true,
+        )?;
+        self.send_scalar_column(path, series.steps, series.mean)?;
+        self.note_mc_name(series.name)
+    }
+
+    /// Logs the bounds of a shared Monte-Carlo plot (thin, grey) under `plots/mc/<name>/{lo,hi}`.
+    pub fn log_mc_bounds(
+        &mut self,
+        name: &str,
+        steps: &[u64],
+        lo: &[Option<Real>],
+        hi: &[Option<Real>],
+    ) -> Result<(), RecorderError> {
+        check_series_name(name)?;
+        check_lengths(name, "lo", steps, lo)?;
+        check_lengths(name, "hi", steps, hi)?;
+        for (field, label, values) in [("lo", "lower bound", lo), ("hi", "upper bound", hi)] {
+            let path = paths::mc_series(name, field);
+            self.style_series(&path, label, style::PLOT_BOUND, style::WIDTH_BOUND, true)?;
+            self.send_scalar_column(path, steps, values)?;
+        }
+        self.note_mc_name(name)
+    }
+
+    /// Logs one filter's estimated trajectory and final map in its comparison colour, static, under
+    /// `world/compare/<filter>/{trajectory,landmarks}` (the true trajectory: [`log_compare_truth`](Self::log_compare_truth)).
+    pub fn log_compare_map(&mut self, map: &CompareMap) -> Result<(), RecorderError> {
+        check_series_name(map.filter)?;
+        let color = style::compare_colour(map.index);
+        self.rec.log_static(
+            paths::compare_world(map.filter, "trajectory"),
+            &LineStrips2D::new([to_f32(map.trajectory)])
+                .with_colors([color])
+                .with_radii([Radius::new_ui_points(1.0)])
+                .with_labels([map.filter]),
+        )?;
+        self.rec.log_static(
+            paths::compare_world(map.filter, "landmarks"),
+            &Points2D::new(map.landmarks.iter().map(|p| point(*p)))
+                .with_colors([color])
+                .with_radii([Radius::new_ui_points(3.0)]),
+        )?;
+        Ok(())
+    }
+
+    /// Logs the true trajectory of a comparison's shown run, static, at `world/compare/truth`.
+    pub fn log_compare_truth(&mut self, trajectory: &[[Real; 2]]) -> Result<(), RecorderError> {
+        self.rec.log_static(
+            format!("{}/truth", paths::COMPARE),
+            &LineStrips2D::new([to_f32(trajectory)])
+                .with_colors([style::TRUE_TRAJECTORY])
+                .with_radii([Radius::new_ui_points(1.0)]),
+        )?;
+        Ok(())
     }
 
     /// Logs one run's values of a Monte-Carlo series, faint, under `plots/mc/<series_name>/runs/<run_index>`.

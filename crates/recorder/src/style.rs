@@ -36,6 +36,24 @@ pub const PLOT_MC_MEAN: Rgba = [31, 119, 180, 255];
 /// Individual Monte-Carlo runs: faint, so that the mean and bounds stay readable over a hundred runs.
 pub const PLOT_MC_RUN: Rgba = [170, 170, 170, 60];
 
+/// Filters of a comparison, by their position in it (cycled beyond eight): Tableau 10 without the estimate's
+/// orange and the truth's grey.
+pub const COMPARE: [Rgba; 8] = [
+    [31, 119, 180, 255],
+    [44, 160, 44, 255],
+    [214, 39, 40, 255],
+    [148, 103, 189, 255],
+    [140, 86, 75, 255],
+    [227, 119, 194, 255],
+    [188, 189, 34, 255],
+    [23, 190, 207, 255],
+];
+
+/// The colour of the filter at `index` in a comparison.
+pub fn compare_colour(index: usize) -> Rgba {
+    COMPARE[index % COMPARE.len()]
+}
+
 /// Line widths of time series, in UI points.
 pub const WIDTH_SERIES: f32 = 1.5;
 pub const WIDTH_MEAN: f32 = 2.5;

@@ -4,8 +4,8 @@ use std::collections::BTreeSet;
 use std::path::Path;
 
 use ekfslam_recorder::{
-    Event, EventLevel, FLUSH_STEPS, LandmarkEstimate, McSeries, Ray, RayKind, Recorder,
-    RecorderError, Shape, Sink, StepConsistency, StepFrame, WorldView, paths,
+    CompareMap, CompareSeries, Event, EventLevel, FLUSH_STEPS, LandmarkEstimate, McSeries, Ray,
+    RayKind, Recorder, RecorderError, Shape, Sink, StepConsistency, StepFrame, WorldView, paths,
 };
 use nalgebra::DMatrix;
 use re_log_encoding::DecoderApp;
@@ -454,6 +454,65 @@ fn monte_carlo_series_round_trip() {
         scalars(&chunks, &paths::mc_run("pose_nees", 3)),
         [(0, 1.0), (10, 2.0), (30, 4.0)]
     );
+}
+
+/// A comparison: each filter's line on the plot all filters share, the bounds once, each filter's map in the world.
+#[test]
+fn comparison_series_share_one_plot_per_statistic() {
+    let (mut recorder, storage) = Recorder::memory("ekfslam_test").expect("memory");
+    let steps = [1, 2, 3];
+    recorder
+        .log_mc_bounds("pose_nees", &steps, &[Some(2.0); 3], &[Some(4.0); 3])
+        .expect("bounds");
+    for (index, filter) in ["ekf", "fej"].into_iter().enumerate() {
+        let v = index as f64;
+        recorder
+            .log_compare_series(&CompareSeries {
+                name: "pose_nees",
+                filter,
+                index,
+                steps: &steps,
+                mean: &[Some(3.0 + v), Some(5.0 + v), None],
+            })
+            .expect("series");
+        recorder
+            .log_compare_map(&CompareMap {
+                filter,
+                index,
+                trajectory: &[[0.0, 0.0], [1.0, v]],
+                landmarks: &[[2.0, v]],
+            })
+            .expect("map");
+    }
+    assert!(matches!(
+        recorder.log_compare_series(&CompareSeries {
+            name: "pose_nees",
+            filter: "e/kf",
+            index: 0,
+            steps: &steps,
+            mean: &[None; 3],
+        }),
+        Err(RecorderError::InvalidSeriesName(_))
+    ));
+    let chunks = memory_chunks(recorder, &storage);
+    assert_eq!(
+        scalars(&chunks, &paths::mc_filter("pose_nees", "fej")),
+        [(1, 4.0), (2, 6.0)]
+    );
+    assert_eq!(
+        scalars(&chunks, &paths::mc_filter("pose_nees", "ekf")),
+        [(1, 3.0), (2, 5.0)]
+    );
+    assert_eq!(
+        scalars(&chunks, &paths::mc_series("pose_nees", "hi")).len(),
+        3
+    );
+    for filter in ["ekf", "fej"] {
+        for part in ["trajectory", "landmarks"] {
+            let path = paths::compare_world(filter, part);
+            assert!(!at(&chunks, &path).is_empty(), "nothing at {path}");
+        }
+    }
 }
 
 #[test]

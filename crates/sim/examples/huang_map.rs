@@ -21,7 +21,9 @@ fn main() {
     // The path: a 10 m circle about (0, 10), started at the origin heading +x, counter-clockwise; 20 landmarks
     // 0.5–5 m from it, half inside and half outside.
     let points = ekfslam_sim::ring_band(seed, [0.0, 10.0], 10.0, 20, [0.5, 5.0]);
-    println!("# Huang et al.'s map rule drawn with seed {seed} (`cargo run -p ekfslam-sim --example huang_map -- {seed}`).");
+    println!(
+        "# Huang et al.'s map rule drawn with seed {seed} (`cargo run -p ekfslam-sim --example huang_map -- {seed}`)."
+    );
     println!("[world.landmarks]\nlayout = \"list\"\npoints = [");
     for p in &points {
         // `{:?}` prints the shortest text that parses back to the same f64.

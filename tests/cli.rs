@@ -5,24 +5,30 @@ use crate::util::*;
 #[test]
 fn builtin_scenarios_validate() {
     let dir = tmp();
-    let args: Vec<String> = ["validate", "square", "octagon", "loop_closure"]
-        .iter()
-        .map(|s| s.to_string())
-        .chain(
-            ["square", "octagon", "loop_closure"]
-                .iter()
-                .map(|n| scenario(n).display().to_string()),
-        )
-        .collect();
+    let args: Vec<String> = [
+        "validate",
+        "square",
+        "octagon",
+        "loop_closure",
+        "huang_circle",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .chain(
+        ["square", "octagon", "loop_closure", "huang_circle"]
+            .iter()
+            .map(|n| scenario(n).display().to_string()),
+    )
+    .collect();
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let out = ok(&ekfslam(dir.path(), &args));
-    assert_eq!(out.matches("ok: ").count(), 6, "{out}");
+    assert_eq!(out.matches("ok: ").count(), 8, "{out}");
 }
 
 #[test]
 fn list_shows_every_builtin_with_a_description() {
     let out = ok(&ekfslam(&root(), &["list"]));
-    for name in ["square", "octagon", "loop_closure"] {
+    for name in ["square", "octagon", "loop_closure", "huang_circle"] {
         let line = out
             .lines()
             .find(|l| l.starts_with(name))
@@ -172,7 +178,7 @@ fn assert_finite(v: &serde_json::Value, key: &str) {
 #[test]
 fn every_builtin_runs_and_writes_a_complete_summary() {
     let dir = tmp();
-    for name in ["square", "octagon", "loop_closure"] {
+    for name in ["square", "octagon", "loop_closure", "huang_circle"] {
         let out = dir.path().join(name);
         let stdout = ok(&ekfslam(
             dir.path(),

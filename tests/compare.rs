@@ -198,3 +198,29 @@ fn a_data_set_is_compared_in_one_run_and_the_ideal_reference_needs_its_truth() {
         stderr(&o)
     );
 }
+
+/// Huang et al.'s result on the shipped map (50 runs, `EKFSLAM_FULL_TESTS=1`): the standard EKF's pose ANEES is at
+/// least 5× the ideal EKF's, FEJ's and OC's at most a third of the standard one's. (The third bar, the ideal EKF
+/// inside its bounds for 80 % of the steps, is not met on this map: 41 %; README, "Comparing filter variants".)
+#[test]
+fn on_huang_circle_fej_and_oc_stay_near_the_ideal_filter_while_the_standard_ekf_does_not() {
+    if !full() {
+        return;
+    }
+    let dir = tmp();
+    let s = compare(
+        dir.path(),
+        &[
+            "huang_circle",
+            "--filters",
+            "ekf,fej,oc,ideal",
+            "--runs",
+            "50",
+        ],
+        &dir.path().join("cmp"),
+    );
+    let anees = |f: &str| row(&s, f)["pose_anees"].as_f64().unwrap();
+    assert!(anees("ekf") >= 5.0 * anees("ideal"), "{s:#}");
+    assert!(anees("fej") <= anees("ekf") / 3.0, "{s:#}");
+    assert!(anees("oc") <= anees("ekf") / 3.0, "{s:#}");
+}

@@ -202,6 +202,9 @@ struct RunExtras {
     map: Vec<[f64; 2]>,
 }
 
+/// Confidence of the χ² bounds (mc's default).
+pub const CONFIDENCE: f64 = 0.95;
+
 /// Runs per filter of a simulated scenario when `--runs` is not given.
 pub const DEFAULT_RUNS: usize = 50;
 
@@ -224,7 +227,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
     let runs = match (simulated, req.runs) {
         (true, runs) => {
             let runs = runs.unwrap_or(DEFAULT_RUNS);
-            mc::check_study(&base_cfg, runs, 0.95).or_else(|e| match e {
+            mc::check_study(&base_cfg, runs, CONFIDENCE).or_else(|e| match e {
                 // A noise-free comparison is meaningful (every filter must recover the truth) in one run.
                 mc::McError::NoiseFree if runs == 1 => Ok(()),
                 e => Err(e),
@@ -318,7 +321,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
         })
         .collect();
 
-    let confidence = 0.95;
+    let confidence = CONFIDENCE;
     let judged: Vec<(StepTable, McSummary)> = filters
         .iter()
         .map(|f| {

@@ -4,6 +4,7 @@ mod util;
 
 mod association;
 mod cli;
+mod compare;
 mod datasets;
 mod hostile;
 mod installed;

@@ -350,10 +350,11 @@ pub struct RunRow {
 }
 
 /// The part of one run the statistics need.
-struct RunTrace {
-    rows: Vec<StepRow>,
-    landmark_abs: Vec<[f64; 2]>,
-    row: RunRow,
+pub(crate) struct RunTrace {
+    pub(crate) rows: Vec<StepRow>,
+    /// |error| per axis of each mapped landmark with a truth, at the end of the run.
+    pub(crate) landmark_abs: Vec<[f64; 2]>,
+    pub(crate) row: RunRow,
     association: Option<AssociationTotals>,
     /// `filter.update` per scan, seconds (timing: `mc_timing.json` only).
     update_s_per_scan: Option<f64>,
@@ -383,6 +384,16 @@ fn average_per_dof(rows: &[StepRow], st: Statistic) -> Option<f64> {
 }
 
 fn run_one(s: &RunConfig, run: usize, seed: u64) -> Result<RunTrace, AppError> {
+    run_traced(s, run, seed).map(|(trace, _)| trace)
+}
+
+/// Run `run` of `s` with `seed`: its trace, and the runner's result it was taken from (totals, timing, the final
+/// filter) for commands that report more than the statistics (`compare`).
+pub(crate) fn run_traced(
+    s: &RunConfig,
+    run: usize,
+    seed: u64,
+) -> Result<(RunTrace, runner::RunResult), AppError> {
     let mut source = make_source(s, seed)?;
     let r = runner::run(
         s,
@@ -401,7 +412,7 @@ fn run_one(s: &RunConfig, run: usize, seed: u64) -> Result<RunTrace, AppError> {
         .iter()
         .filter_map(|l| Some([(l.est_x - l.true_x?).abs(), (l.est_y - l.true_y?).abs()]))
         .collect();
-    let rows = r.metrics.rows;
+    let rows = r.metrics.rows.clone();
     let avg = |st| average_per_dof(&rows, st);
     let row = RunRow {
         run,
@@ -422,14 +433,15 @@ fn run_one(s: &RunConfig, run: usize, seed: u64) -> Result<RunTrace, AppError> {
         pairings_wrong: totals.association.as_ref().map(|a| a.pairings_wrong),
         spurious_confirmed: totals.association.as_ref().map(|a| a.spurious_confirmed),
     };
-    Ok(RunTrace {
+    let trace = RunTrace {
         rows,
         association: totals.association.clone(),
         update_s_per_scan: (r.timing.scans > 0)
             .then(|| r.timing.update.as_secs_f64() / r.timing.scans as f64),
         landmark_abs,
         row,
-    })
+    };
+    Ok((trace, r))
 }
 
 /// The study's totals over all runs, reduced in run-index order (the same sums as over every row at once).
@@ -582,7 +594,7 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
     })
 }
 
-fn progress_bar(len: u64, show: bool) -> indicatif::ProgressBar {
+pub(crate) fn progress_bar(len: u64, show: bool) -> indicatif::ProgressBar {
     if !show {
         return indicatif::ProgressBar::hidden();
     }
@@ -665,6 +677,27 @@ pub fn judge(
         level,
         verdict,
     }
+}
+
+/// The statistics of runs already made (`compare`: one study per filter over the same seeds): their step table and
+/// the summary `ekfslam mc` would write for them.
+pub(crate) fn study_of(
+    s: &RunConfig,
+    req: &McRequest,
+    base: u64,
+    traces: &[RunTrace],
+) -> (StepTable, McSummary) {
+    let mode = QuantileMode::for_study(req.runs, s.steps);
+    let mut steps = steps::StepAccumulator::new(mode, req.confidence);
+    let mut totals = StudyTotals::default();
+    totals.association.setup = Some((mode, req.confidence));
+    for t in traces {
+        steps.add_run(&t.rows);
+        totals.add(t);
+    }
+    let table = steps.finish();
+    let summary = summarise(s, req, base, &mut totals, &table);
+    (table, summary)
 }
 
 fn summarise(

@@ -99,7 +99,20 @@ fn each_filter_matches_its_own_monte_carlo_study_on_the_same_seeds() {
             "{filter}"
         );
         assert_eq!(r["position_rmse_m"], m["position_rmse_m"], "{filter}");
-        assert_eq!(s["seeds"], m["seeds"]);
+        // The same seeds: the study lists them per run in mc_runs.csv.
+        let mut runs = csv::Reader::from_path(out.join("mc_runs.csv")).unwrap();
+        let seed_column = runs.headers().unwrap().iter().position(|h| h == "seed").unwrap();
+        let mc_seeds: Vec<u64> = runs
+            .records()
+            .map(|r| r.unwrap()[seed_column].parse().unwrap())
+            .collect();
+        let compare_seeds: Vec<u64> = s["seeds"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_u64().unwrap())
+            .collect();
+        assert_eq!(compare_seeds, mc_seeds);
     }
     // Different filters do give different numbers (the table is not one filter repeated).
     assert_ne!(row(&s, "ekf")["pose_anees"], row(&s, "fej")["pose_anees"]);

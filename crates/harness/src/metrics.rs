@@ -252,6 +252,40 @@ pub struct Metrics {
     labelled: bool,
     /// The last scan's per-observation verdicts (for the viewer's rays and event log).
     verdicts: Vec<Verdict>,
+    /// The map metrics last computed and what they were computed from (see [`MapCache`]).
+    gospa_cache: Option<(Vec<f64>, usize, Option<ekfslam_eval::gospa::Gospa>)>,
+    map_nees_cache: Option<(Vec<u64>, Vec<f64>, (Option<f64>, usize))>,
+}
+
+/// Why the map metrics may be reused: between scans only the robot moves, and a prediction leaves the landmark
+/// means and their covariance block as they were. So GOSPA is reused while the confirmed landmarks' ids and means
+/// and the set of true landmarks seen are bit for bit those it was computed from, and the map NEES while the ids,
+/// the landmark means and the landmark block of Σ are. (On a data set most steps have no sighting: this is what
+/// keeps a 95 000-step replay cheap.) Checked, not assumed, so any filter variant is safe.
+struct MapCache;
+
+impl MapCache {
+    /// The confirmed landmarks' ids and means, as one key.
+    fn gospa_key(filter: &dyn ekf::SlamFilter, confirmed: &[u64]) -> Vec<f64> {
+        confirmed
+            .iter()
+            .flat_map(|&id| {
+                let m = filter.landmark(id).map_or([f64::NAN; 2], |(m, _)| [m[0], m[1]]);
+                [id as f64, m[0], m[1]]
+            })
+            .collect()
+    }
+
+    /// The landmark means and the landmark block of Σ, column by column.
+    fn map_key(filter: &dyn ekf::SlamFilter) -> Vec<f64> {
+        let (mean, cov) = (filter.mean(), filter.cov());
+        let n = mean.len();
+        let mut key: Vec<f64> = mean.iter().skip(3).copied().collect();
+        for j in 3..n {
+            key.extend(cov.column(j).iter().skip(3));
+        }
+        key
+    }
 }
 
 /// How a sighting's truth label reads for scoring: the simulator's source, else the data set's id.
@@ -310,6 +344,8 @@ impl Metrics {
             method: association.to_string(),
             labelled: false,
             verdicts: Vec::new(),
+            gospa_cache: None,
+            map_nees_cache: None,
         }
     }
 
@@ -384,11 +420,20 @@ impl Metrics {
                 self.seen_truth.insert(*t);
             }
         }
-        let map_score = self.scorer.map(&Self::confirmed(filter));
+        let confirmed = Self::confirmed(filter);
+        let map_score = self.scorer.map(&confirmed);
         let tentative_landmarks = (filter.landmark_ids().iter())
             .filter(|&&id| filter.landmark_status(id) == Some(ekf::LandmarkStatus::Tentative))
             .count();
-        let g = self.gospa(filter);
+        let key = MapCache::gospa_key(filter, &confirmed);
+        let g = match &self.gospa_cache {
+            Some((k, seen, g)) if *k == key && *seen == self.seen_truth.len() => g.clone(),
+            _ => {
+                let g = self.gospa(filter);
+                self.gospa_cache = Some((key, self.seen_truth.len(), g.clone()));
+                g
+            }
+        };
         let est = filter.pose();
         let cov = filter.pose_cov();
         let (mut pose_nees, mut position_nees, mut position_error, mut heading_error) =
@@ -405,7 +450,15 @@ impl Metrics {
         }
         let due = self.map_nees_every > 0 && k.is_multiple_of(self.map_nees_every);
         let (map_nees, map_dof) = if due {
-            self.map_nees(filter)
+            let key = MapCache::map_key(filter);
+            match &self.map_nees_cache {
+                Some((ids, k, value)) if ids == filter.landmark_ids() && *k == key => *value,
+                _ => {
+                    let value = self.map_nees(filter);
+                    self.map_nees_cache = Some((filter.landmark_ids().to_vec(), key, value));
+                    value
+                }
+            }
         } else {
             (None, 0)
         };

@@ -101,7 +101,12 @@ fn each_filter_matches_its_own_monte_carlo_study_on_the_same_seeds() {
         assert_eq!(r["position_rmse_m"], m["position_rmse_m"], "{filter}");
         // The same seeds: the study lists them per run in mc_runs.csv.
         let mut runs = csv::Reader::from_path(out.join("mc_runs.csv")).unwrap();
-        let seed_column = runs.headers().unwrap().iter().position(|h| h == "seed").unwrap();
+        let seed_column = runs
+            .headers()
+            .unwrap()
+            .iter()
+            .position(|h| h == "seed")
+            .unwrap();
         let mc_seeds: Vec<u64> = runs
             .records()
             .map(|r| r.unwrap()[seed_column].parse().unwrap())

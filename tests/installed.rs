@@ -11,12 +11,23 @@ fn run_copy(dir: &std::path::Path, args: &[&str]) -> std::process::Output {
     if !bin.exists() {
         std::fs::copy(env!("CARGO_BIN_EXE_ekfslam"), &bin).expect("copy the binary");
     }
-    Command::new(&bin)
-        .args(args)
-        .current_dir(dir)
-        .env_remove("RERUN")
-        .output()
-        .expect("the copied binary runs")
+    // Another test's child may still hold the copy's write descriptor for a moment (a fork between our copy and
+    // its exec): the kernel then refuses to run the file ("Text file busy"). Retried, not ignored.
+    let mut tries = 0;
+    loop {
+        match Command::new(&bin)
+            .args(args)
+            .current_dir(dir)
+            .env_remove("RERUN")
+            .output()
+        {
+            Err(e) if e.kind() == std::io::ErrorKind::ExecutableFileBusy && tries < 50 => {
+                tries += 1;
+                std::thread::sleep(std::time::Duration::from_millis(100));
+            }
+            result => break result.expect("the copied binary runs"),
+        }
+    }
 }
 
 #[test]

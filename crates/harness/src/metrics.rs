@@ -270,7 +270,9 @@ impl MapCache {
         confirmed
             .iter()
             .flat_map(|&id| {
-                let m = filter.landmark(id).map_or([f64::NAN; 2], |(m, _)| [m[0], m[1]]);
+                let m = filter
+                    .landmark(id)
+                    .map_or([f64::NAN; 2], |(m, _)| [m[0], m[1]]);
                 [id as f64, m[0], m[1]]
             })
             .collect()

@@ -359,8 +359,16 @@ mod tests {
             })
             .unwrap();
         drop(dropped);
-        let names: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
-        assert_eq!(names.len(), 1, "only runs.csv is left");
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .filter(|n| n != LOCK_FILE)
+            .collect();
+        assert_eq!(
+            names,
+            ["runs.csv"],
+            "only runs.csv is left (besides the folder's lock)"
+        );
     }
 
     /// Issue 14: a full disk. The writer is injected (no unprivileged small filesystem here): this covers the

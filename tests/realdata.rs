@@ -178,7 +178,7 @@ fn dataset2_robot1_calibrates_replays_with_a_per_landmark_report_and_no_suspect_
     let s = run_to(dir.path(), &r1, &out);
     assert_eq!(s["landmarks_mapped"], 15);
     assert_eq!(suspects(&s), Vec::<u64>::new(), "{}", s["label_check"]);
-    // Measured: 0.076 m aligned (the bar: 2× the floor, 0.108 m) and 0.359 m absolute (bar: below a public
+    // Measured: 0.076 m aligned (the bar: 2× the floor, 0.108 m) and 0.354 m absolute (bar: below a public
     // peer's 0.580 m); a regression above either bar fails here.
     let aligned = s["landmark_rmse_aligned_m"].as_f64().unwrap();
     assert!(aligned <= 0.108, "aligned landmark RMSE {aligned}");
@@ -191,9 +191,10 @@ fn dataset2_robot1_calibrates_replays_with_a_per_landmark_report_and_no_suspect_
         stdout.contains("odometry_delay_steps = 8"),
         "calibrate prints the lag for the [dataset] section: {stdout}"
     );
-    assert_eq!(
-        c["truth_glitches"], 47,
-        "robot 1's Vicon heading drops out 47 times"
+    let notes = s["dataset_notes"].to_string();
+    assert!(
+        notes.contains("47 ground-truth samples left out as motion-capture dropouts"),
+        "robot 1's Vicon heading drops out 47 times: {notes}"
     );
     let mut csv = csv::Reader::from_path(out.join("landmarks.csv")).unwrap();
     let headers: Vec<String> = csv.headers().unwrap().iter().map(String::from).collect();

@@ -74,6 +74,9 @@ pub enum WarningKind {
     UnknownBarcode,
     /// Measurements stamped before the first odometry row were skipped (one warning for all of them).
     BeforeFirstOdometry,
+    /// Ground-truth samples left out of a replay as motion-capture dropouts ([`utias::heading_dropouts`]; one
+    /// warning for all of them).
+    TruthDropout,
 }
 
 /// A non-fatal oddity found while reading: where, what, and what was done about it.

@@ -9,10 +9,8 @@
 //! `dataset.odometry_scale` and `dataset.odometry_delay_steps` are ignored here, so that the values fitted are the
 //! ones to write there. When the time offset fit finds the truth lagging the commands, the log is gathered again
 //! with that lag applied, and the scale and noise are fitted to the odometry as the filter will then get it.
-//!
-//! Motion capture drops out now and then: a Vicon heading that jumps by radians for one sample and back (robot 1 of
-//! MRCLAM Dataset 2 has 47 such samples). A step whose true heading change differs from the commanded one by far
-//! more than any real turn ([`truth_glitches`]) is left out of the motion fits, and counted.
+//! Motion-capture dropouts never reach the fits: the UTIAS source leaves them out of its truth
+//! (`ekfslam_datasets::utias::heading_dropouts`) and says so in its notes.
 
 use std::collections::BTreeMap;
 
@@ -214,8 +212,6 @@ pub struct Calibration {
     pub source: String,
     pub motion_steps: usize,
     pub steps_left_out: usize,
-    /// Motion steps left out of the motion fits as motion-capture dropouts ([`truth_glitches`]).
-    pub truth_glitches: usize,
     pub odometry: OdometryReport,
     pub alphas: AlphaReport,
     /// The additive alternative: R = diag(x, y, θ) per step (m², m², rad²), and the residuals' mean.
@@ -287,20 +283,7 @@ pub fn calibrate(
     scenario: &str,
     source: &str,
 ) -> Result<Calibration, CalibrateError> {
-    let glitches = if exact_truth {
-        Vec::new()
-    } else {
-        truth_glitches(&data.motion)
-    };
-    // Left out, a glitch breaks the chain of steps, so no block or window spans it.
-    let clean: Vec<motion::MotionStep> = data
-        .motion
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| glitches.binary_search(i).is_err())
-        .map(|(_, s)| *s)
-        .collect();
-    let motion_steps = &clean;
+    let motion_steps = &data.motion;
     // Motion-capture truth jitters by more than a 0.02 s step turns: the scale is fitted over blocks of steps, whose
     // true increments stand well above the jitter.
     let scale_steps = if exact_truth {
@@ -369,7 +352,6 @@ pub fn calibrate(
         source: source.to_string(),
         motion_steps: motion_steps.len(),
         steps_left_out: data.left_out,
-        truth_glitches: glitches.len(),
         odometry: OdometryReport {
             scale_v: scale.scale_v,
             scale_omega: scale.scale_omega,
@@ -429,24 +411,6 @@ pub fn calibrate_config(cfg: &RunConfig) -> Result<Calibration, CalibrateError> 
     // Dead reckoning is judged on the raw log as well: the unscaled, undelayed odometry is the reference.
     c.dead_reckoning[0] = first.dead_reckoning[0];
     Ok(c)
-}
-
-/// Largest heading change a step may show beyond its commanded one before the truth is taken to have dropped out
-/// (rad per second): 10 rad/s, several times what the robots of any supported data set can turn.
-const GLITCH_RATE: f64 = 10.0;
-
-/// Indices of motion steps whose true heading change departs from the commanded turn by more than
-/// [`GLITCH_RATE`]·dt: a motion-capture dropout, not odometry noise.
-pub fn truth_glitches(steps: &[motion::MotionStep]) -> Vec<usize> {
-    steps
-        .iter()
-        .enumerate()
-        .filter(|(_, s)| {
-            let miss = wrap_angle(s.end[2] - s.start[2] - s.omega * s.dt);
-            miss.abs() > GLITCH_RATE * s.dt
-        })
-        .map(|(i, _)| i)
-        .collect()
 }
 
 /// `ekfslam calibrate`: loads the scenario (validation and set-up first: nothing is written for a bad one),
@@ -533,15 +497,6 @@ pub fn format_report(c: &Calibration) -> String {
             }
         ),
     );
-    if c.truth_glitches > 0 {
-        line(
-            "truth dropouts left out",
-            format!(
-                "{} steps (heading jumps beyond {GLITCH_RATE} rad/s)",
-                c.truth_glitches
-            ),
-        );
-    }
     line(
         "α fit",
         format!(

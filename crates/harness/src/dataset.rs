@@ -165,7 +165,24 @@ impl UtiasSource {
         let replay = utias::replay(&log)?;
         let mut warnings = log.warnings.clone();
         warnings.extend(replay.warnings.iter().cloned());
-        let groundtruth = log.groundtruth.clone().unwrap_or_default();
+        let mut groundtruth = log.groundtruth.clone().unwrap_or_default();
+        // Motion-capture dropouts are not the robot's pose: left out, the truth is interpolated across them.
+        let dropouts = utias::heading_dropouts(&groundtruth);
+        if !dropouts.is_empty() {
+            warnings.push(ekfslam_datasets::Warning {
+                file: utias::groundtruth_file(log.robot),
+                line: 0,
+                kind: ekfslam_datasets::WarningKind::TruthDropout,
+                message: format!(
+                    "{} ground-truth samples left out as motion-capture dropouts (the heading leaps faster than {}                      rad/s to them and back); the truth is interpolated across them",
+                    dropouts.len(),
+                    utias::MAX_TRUTH_HEADING_RATE
+                ),
+            });
+            for &i in dropouts.iter().rev() {
+                groundtruth.remove(i);
+            }
+        }
         let truth = log
             .landmarks
             .iter()

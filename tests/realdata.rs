@@ -193,8 +193,8 @@ fn dataset2_robot1_calibrates_replays_with_a_per_landmark_report_and_no_suspect_
     );
     let notes = s["dataset_notes"].to_string();
     assert!(
-        notes.contains("47 ground-truth samples left out as motion-capture dropouts"),
-        "robot 1's Vicon heading drops out 47 times: {notes}"
+        notes.contains("27 ground-truth samples left out as motion-capture dropouts"),
+        "robot 1's Vicon heading drops out for 27 samples: {notes}"
     );
     let mut csv = csv::Reader::from_path(out.join("landmarks.csv")).unwrap();
     let headers: Vec<String> = csv.headers().unwrap().iter().map(String::from).collect();

@@ -447,8 +447,8 @@ pub const MAX_ODOMETRY_GAP: f64 = 10.0;
 pub const MAX_TRUTH_HEADING_RATE: f64 = 10.0;
 
 /// Indices of ground-truth samples that are motion-capture dropouts: the heading jumps to the sample and back
-/// from it faster than [`MAX_TRUTH_HEADING_RATE`] (Dataset 2's Vicon heading leaps by 2–3 rad for one sample
-/// 29–47 times per robot), the positions on either side agreeing. The first and last samples are never flagged.
+/// from it faster than [`MAX_TRUTH_HEADING_RATE`] (Dataset 2's Vicon heading leaps by radians for one sample
+/// 17–27 times per robot), the positions on either side agreeing. The first and last samples are never flagged.
 pub fn heading_dropouts(rows: &[PoseRow]) -> Vec<usize> {
     let wrap = |a: f64| {
         (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI

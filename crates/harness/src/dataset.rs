@@ -174,7 +174,8 @@ impl UtiasSource {
                 line: 0,
                 kind: ekfslam_datasets::WarningKind::TruthDropout,
                 message: format!(
-                    "{} ground-truth samples left out as motion-capture dropouts (the heading leaps faster than {}                      rad/s to them and back); the truth is interpolated across them",
+                    "{} ground-truth samples left out as motion-capture dropouts (the heading leaps faster than {} rad/s to \
+                     them and back); the truth is interpolated across them",
                     dropouts.len(),
                     utias::MAX_TRUTH_HEADING_RATE
                 ),

@@ -188,6 +188,68 @@ fn save_onto_the_input_or_a_fifo_is_refused_and_both_are_left_intact() {
     assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
 }
 
+/// Before: `mc x.toml --save x.toml` ran the whole study and then overwrote the scenario with the recording, and
+/// `mc o/scenario.toml --out o` rewrote its own input; both are refused before any run now.
+#[test]
+fn a_study_never_overwrites_its_input_either() {
+    let dir = tmp();
+    let text = std::fs::read_to_string(scenario("square")).unwrap();
+    let x = write(dir.path(), "x.toml", &text);
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "mc", "x.toml", "--runs", "2", "--steps", "5", "--save", "./x.toml",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
+    assert!(
+        stderr(&o).contains("is this command's input"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read_to_string(&x).unwrap(), text);
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "mc",
+            "x.toml",
+            "--runs",
+            "2",
+            "--steps",
+            "5",
+            "--no-record",
+            "--out",
+            "o",
+        ],
+    );
+    ok(&o);
+    let before = std::fs::read_to_string(dir.path().join("o/scenario.toml")).unwrap();
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "mc",
+            "o/scenario.toml",
+            "--runs",
+            "2",
+            "--steps",
+            "5",
+            "--no-record",
+            "--out",
+            "o",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
+    assert!(
+        stderr(&o).contains("is this command's input"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(
+        std::fs::read_to_string(dir.path().join("o/scenario.toml")).unwrap(),
+        before
+    );
+}
+
 /// Before: two runs into one `--out` shared `square.rrd.partial`; one failed and the survivor's recording had
 /// broken framing. Before too: SIGTERM / SIGINT left `<name>.rrd.partial` behind without a word.
 #[cfg(unix)]

@@ -379,7 +379,15 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
         req.no_record,
         default,
     );
-    let files = req.out.as_deref().map(ResultFiles::create).transpose()?;
+    // Never onto an input or a non-regular file (as `run` and `mc`).
+    let inputs = app::input_files(&req.scenario, &base_cfg);
+    if let Some(rec::Sink::Save(path)) = &sink {
+        crate::output::check_target(path, &inputs)?;
+    }
+    let files = match req.out.as_deref() {
+        Some(dir) => Some(ResultFiles::create(dir)?.protecting(inputs)),
+        None => None,
+    };
     let rrd = match &sink {
         Some(sink) => record(&base_cfg, sink, &world, &filters, &judged)?,
         None => None,

@@ -503,7 +503,26 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
         .num_threads(req.threads.unwrap_or(0))
         .build()
         .map_err(McError::from)?;
-    let mut files = req.out.as_deref().map(ResultFiles::create).transpose()?;
+    // Without a sink asked for, a study is recorded only beside its files. Resolved (and checked: never onto an
+    // input or a non-regular file) before any run, so a refused target costs nothing.
+    let default = req
+        .out
+        .as_ref()
+        .map(|_| PathBuf::from(format!("{}-mc.rrd", s.name)));
+    let sink = app::resolve_sink(
+        req.sink.as_ref(),
+        req.out.as_deref(),
+        req.no_record,
+        default,
+    );
+    let inputs = app::input_files(&req.scenario, &s);
+    if let Some(rec::Sink::Save(path)) = &sink {
+        crate::output::check_target(path, &inputs)?;
+    }
+    let mut files = match req.out.as_deref() {
+        Some(dir) => Some(ResultFiles::create(dir)?.protecting(inputs)),
+        None => None,
+    };
     let mut runs_file = files
         .as_ref()
         .map(|f| f.csv_stream("mc_runs.csv"))
@@ -560,17 +579,6 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
         version: VERSION,
     };
 
-    // Without a sink asked for, a study is recorded only beside its files.
-    let default = req
-        .out
-        .as_ref()
-        .map(|_| PathBuf::from(format!("{}-mc.rrd", s.name)));
-    let sink = app::resolve_sink(
-        req.sink.as_ref(),
-        req.out.as_deref(),
-        req.no_record,
-        default,
-    );
     let rrd = match &sink {
         Some(sink) => record(&s, sink, req.runs, &faint, &table)?,
         None => None,

@@ -188,8 +188,8 @@ fn save_onto_the_input_or_a_fifo_is_refused_and_both_are_left_intact() {
     assert!(stderr(&o).contains("not a regular file"), "{}", stderr(&o));
 }
 
-/// Before: `mc x.toml --save x.toml` ran the whole study and then overwrote the scenario with the recording, and
-/// `mc o/scenario.toml --out o` rewrote its own input; both are refused before any run now.
+/// Before: `mc x.toml --save x.toml` ran the whole study and then overwrote the scenario with the recording (so did
+/// `compare`), and `mc o/scenario.toml --out o` rewrote its own input; all are refused now (`mc` before any run).
 #[test]
 fn a_study_never_overwrites_its_input_either() {
     let dir = tmp();
@@ -248,6 +248,28 @@ fn a_study_never_overwrites_its_input_either() {
         std::fs::read_to_string(dir.path().join("o/scenario.toml")).unwrap(),
         before
     );
+    let o = ekfslam(
+        dir.path(),
+        &[
+            "compare",
+            "x.toml",
+            "--filters",
+            "ekf",
+            "--runs",
+            "2",
+            "--steps",
+            "5",
+            "--save",
+            "./x.toml",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
+    assert!(
+        stderr(&o).contains("is this command's input"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read_to_string(&x).unwrap(), text);
 }
 
 /// Before: two runs into one `--out` shared `square.rrd.partial`; one failed and the survivor's recording had

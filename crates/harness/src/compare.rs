@@ -63,7 +63,7 @@ pub enum CompareError {
     Filter {
         filter: &'static str,
         seed: u64,
-        error: AppError,
+        error: Box<AppError>,
     },
     #[error(transparent)]
     App(#[from] AppError),
@@ -261,7 +261,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
             CompareError::Filter {
                 filter: c.filter.kind.name(),
                 seed: seeds[0],
-                error: AppError::Run(runner::RunError::Filter(e)),
+                error: Box::new(AppError::Run(runner::RunError::Filter(e))),
             }
         })?;
     }
@@ -284,7 +284,7 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
                     .map_err(|error| CompareError::Filter {
                         filter: kinds[f].name(),
                         seed,
-                        error,
+                        error: Box::new(error),
                     })
                     .map(|(trace, result)| {
                         let totals = &result.metrics.totals;

@@ -253,8 +253,8 @@ pub struct Metrics {
     /// The last scan's per-observation verdicts (for the viewer's rays and event log).
     verdicts: Vec<Verdict>,
     /// The map metrics last computed and what they were computed from (see [`MapCache`]).
-    gospa_cache: Option<(Vec<f64>, usize, Option<ekfslam_eval::gospa::Gospa>)>,
-    map_nees_cache: Option<(Vec<u64>, Vec<f64>, (Option<f64>, usize))>,
+    gospa_cache: Option<MapCache<Option<ekfslam_eval::gospa::Gospa>>>,
+    map_nees_cache: Option<MapCache<(Option<f64>, usize)>>,
 }
 
 /// Why the map metrics may be reused: between scans only the robot moves, and a prediction leaves the landmark
@@ -262,9 +262,42 @@ pub struct Metrics {
 /// and the set of true landmarks seen are bit for bit those it was computed from, and the map NEES while the ids,
 /// the landmark means and the landmark block of Σ are. (On a data set most steps have no sighting: this is what
 /// keeps a 95 000-step replay cheap.) Checked, not assumed, so any filter variant is safe.
-struct MapCache;
+struct MapCache<T> {
+    /// What the value was computed from, bit for bit.
+    key: Vec<f64>,
+    ids: Vec<u64>,
+    seen_truth: usize,
+    value: T,
+}
 
-impl MapCache {
+impl<T: Clone> MapCache<T> {
+    /// The cached value if it was computed from exactly this key, else `compute()`'s, cached.
+    fn get_or_compute(
+        cache: &mut Option<Self>,
+        key: Vec<f64>,
+        ids: &[u64],
+        seen_truth: usize,
+        compute: impl FnOnce() -> T,
+    ) -> T {
+        if let Some(c) = cache.as_ref()
+            && c.key == key
+            && c.ids == ids
+            && c.seen_truth == seen_truth
+        {
+            return c.value.clone();
+        }
+        let value = compute();
+        *cache = Some(Self {
+            key,
+            ids: ids.to_vec(),
+            seen_truth,
+            value: value.clone(),
+        });
+        value
+    }
+}
+
+impl MapCache<()> {
     /// The confirmed landmarks' ids and means, as one key.
     fn gospa_key(filter: &dyn ekf::SlamFilter, confirmed: &[u64]) -> Vec<f64> {
         confirmed
@@ -428,14 +461,10 @@ impl Metrics {
             .filter(|&&id| filter.landmark_status(id) == Some(ekf::LandmarkStatus::Tentative))
             .count();
         let key = MapCache::gospa_key(filter, &confirmed);
-        let g = match &self.gospa_cache {
-            Some((k, seen, g)) if *k == key && *seen == self.seen_truth.len() => g.clone(),
-            _ => {
-                let g = self.gospa(filter);
-                self.gospa_cache = Some((key, self.seen_truth.len(), g.clone()));
-                g
-            }
-        };
+        let seen = self.seen_truth.len();
+        let mut cache = self.gospa_cache.take();
+        let g = MapCache::get_or_compute(&mut cache, key, &confirmed, seen, || self.gospa(filter));
+        self.gospa_cache = cache;
         let est = filter.pose();
         let cov = filter.pose_cov();
         let (mut pose_nees, mut position_nees, mut position_error, mut heading_error) =
@@ -453,14 +482,14 @@ impl Metrics {
         let due = self.map_nees_every > 0 && k.is_multiple_of(self.map_nees_every);
         let (map_nees, map_dof) = if due {
             let key = MapCache::map_key(filter);
-            match &self.map_nees_cache {
-                Some((ids, k, value)) if ids == filter.landmark_ids() && *k == key => *value,
-                _ => {
-                    let value = self.map_nees(filter);
-                    self.map_nees_cache = Some((filter.landmark_ids().to_vec(), key, value));
-                    value
-                }
-            }
+            let seen = self.seen_truth.len();
+            let mut cache = self.map_nees_cache.take();
+            let value =
+                MapCache::get_or_compute(&mut cache, key, filter.landmark_ids(), seen, || {
+                    self.map_nees(filter)
+                });
+            self.map_nees_cache = cache;
+            value
         } else {
             (None, 0)
         };

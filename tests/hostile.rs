@@ -1,7 +1,7 @@
 //! Issue 14: hostile input and faults, end to end. Each test names what went wrong before.
 
 use std::path::Path;
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
 use crate::util::*;
@@ -103,6 +103,16 @@ fn mc_runs_and_threads_beyond_their_limits_are_refused_at_the_flag() {
     }
 }
 
+/// The command failed with exit code 2 because its target was one of its inputs.
+fn refused_as_input(o: &Output) {
+    assert_eq!(o.status.code(), Some(2), "{}", stdout(o));
+    assert!(
+        stderr(o).contains("is this command's input"),
+        "{}",
+        stderr(o)
+    );
+}
+
 /// Before: `run x.toml --save x.toml` overwrote the scenario with a recording; `--save` onto a FIFO replaced it
 /// with a regular file.
 #[cfg(unix)]
@@ -115,12 +125,7 @@ fn save_onto_the_input_or_a_fifo_is_refused_and_both_are_left_intact() {
         dir.path(),
         &["run", "x.toml", "--steps", "5", "--save", "./x.toml"],
     );
-    assert_eq!(o.status.code(), Some(2));
-    assert!(
-        stderr(&o).contains("is this command's input"),
-        "{}",
-        stderr(&o)
-    );
+    refused_as_input(&o);
     assert_eq!(std::fs::read_to_string(&x).unwrap(), text);
     // The result folder's scenario.toml is an output: it must not be the input either.
     let o = ekfslam(
@@ -154,12 +159,7 @@ fn save_onto_the_input_or_a_fifo_is_refused_and_both_are_left_intact() {
             "o",
         ],
     );
-    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
-    assert!(
-        stderr(&o).contains("is this command's input"),
-        "{}",
-        stderr(&o)
-    );
+    refused_as_input(&o);
     assert_eq!(
         std::fs::read_to_string(dir.path().join("o/scenario.toml")).unwrap(),
         before
@@ -201,12 +201,7 @@ fn a_study_never_overwrites_its_input_either() {
             "mc", "x.toml", "--runs", "2", "--steps", "5", "--save", "./x.toml",
         ],
     );
-    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
-    assert!(
-        stderr(&o).contains("is this command's input"),
-        "{}",
-        stderr(&o)
-    );
+    refused_as_input(&o);
     assert_eq!(std::fs::read_to_string(&x).unwrap(), text);
     let o = ekfslam(
         dir.path(),
@@ -238,12 +233,7 @@ fn a_study_never_overwrites_its_input_either() {
             "o",
         ],
     );
-    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
-    assert!(
-        stderr(&o).contains("is this command's input"),
-        "{}",
-        stderr(&o)
-    );
+    refused_as_input(&o);
     assert_eq!(
         std::fs::read_to_string(dir.path().join("o/scenario.toml")).unwrap(),
         before
@@ -263,12 +253,7 @@ fn a_study_never_overwrites_its_input_either() {
             "./x.toml",
         ],
     );
-    assert_eq!(o.status.code(), Some(2), "{}", stdout(&o));
-    assert!(
-        stderr(&o).contains("is this command's input"),
-        "{}",
-        stderr(&o)
-    );
+    refused_as_input(&o);
     assert_eq!(std::fs::read_to_string(&x).unwrap(), text);
 }
 

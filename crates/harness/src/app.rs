@@ -275,25 +275,41 @@ pub fn input_files(scenario: &Path, cfg: &RunConfig) -> Vec<PathBuf> {
     files
 }
 
+/// Where a command's results go, settled before its work starts (so a refused target costs nothing): the
+/// recording's sink ([`resolve_sink`]), refused when it would replace one of the command's inputs or a non-regular
+/// file, and the output folder, created and locked, whose files never replace an input either.
+pub fn prepare_outputs(
+    scenario: &Path,
+    cfg: &RunConfig,
+    asked: Option<&rec::Sink>,
+    out: Option<&Path>,
+    no_record: bool,
+    default_file: Option<PathBuf>,
+) -> Result<(Option<rec::Sink>, Option<ResultFiles>), AppError> {
+    let sink = resolve_sink(asked, out, no_record, default_file);
+    let inputs = input_files(scenario, cfg);
+    if let Some(rec::Sink::Save(path)) = &sink {
+        output::check_target(path, &inputs)?;
+    }
+    let files = match out {
+        Some(dir) => Some(ResultFiles::create(dir)?.protecting(inputs)),
+        None => None,
+    };
+    Ok((sink, files))
+}
+
 /// Runs one scenario: validation first (nothing is written for a bad scenario), then the run, then the files.
 pub fn run(req: &RunRequest) -> Result<RunOutcome, AppError> {
     let cfg = load_config(&req.scenario, req.seed, req.steps, &req.sets)?;
     let mut source = make_source(&cfg, cfg.seed).map_err(|e| setup_error(&req.scenario, e))?;
-    let default = Some(PathBuf::from(format!("{}.rrd", cfg.name)));
-    let sink = resolve_sink(
+    let (sink, files) = prepare_outputs(
+        &req.scenario,
+        &cfg,
         req.sink.as_ref(),
         req.out.as_deref(),
         req.no_record,
-        default,
-    );
-    let inputs = input_files(&req.scenario, &cfg);
-    if let Some(rec::Sink::Save(path)) = &sink {
-        output::check_target(path, &inputs)?;
-    }
-    let files = match req.out.as_deref() {
-        Some(dir) => Some(ResultFiles::create(dir)?.protecting(inputs)),
-        None => None,
-    };
+        Some(PathBuf::from(format!("{}.rrd", cfg.name))),
+    )?;
     let mut notes = Vec::new();
     if let (None, Some(dir)) = (&sink, &req.out) {
         let old = dir.join(format!("{}.rrd", cfg.name));

@@ -21,7 +21,6 @@ use serde::Serialize;
 use crate::app::{self, AppError, VERSION};
 use crate::lower::RunConfig;
 use crate::mc::{self, McSummary, RunTrace, StatSummary, Statistic, StepTable};
-use crate::output::ResultFiles;
 use crate::runner;
 use crate::scenario::Override;
 use crate::source::make_source;
@@ -266,6 +265,17 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
         })?;
     }
 
+    let (sink, files) = app::prepare_outputs(
+        &req.scenario,
+        &base_cfg,
+        req.sink.as_ref(),
+        req.out.as_deref(),
+        req.no_record,
+        req.out
+            .as_ref()
+            .map(|_| PathBuf::from(format!("{}-compare.rrd", base_cfg.name))),
+    )?;
+
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(req.threads.unwrap_or(0))
         .build()
@@ -369,25 +379,6 @@ pub fn run(req: &CompareRequest) -> Result<CompareOutcome, CompareError> {
         version: VERSION,
     };
 
-    let default = req
-        .out
-        .as_ref()
-        .map(|_| PathBuf::from(format!("{}-compare.rrd", base_cfg.name)));
-    let sink = app::resolve_sink(
-        req.sink.as_ref(),
-        req.out.as_deref(),
-        req.no_record,
-        default,
-    );
-    // Never onto an input or a non-regular file (as `run` and `mc`).
-    let inputs = app::input_files(&req.scenario, &base_cfg);
-    if let Some(rec::Sink::Save(path)) = &sink {
-        crate::output::check_target(path, &inputs)?;
-    }
-    let files = match req.out.as_deref() {
-        Some(dir) => Some(ResultFiles::create(dir)?.protecting(inputs)),
-        None => None,
-    };
     let rrd = match &sink {
         Some(sink) => record(&base_cfg, sink, &world, &filters, &judged)?,
         None => None,

@@ -503,26 +503,17 @@ pub fn run(req: &McRequest) -> Result<McOutcome, AppError> {
         .num_threads(req.threads.unwrap_or(0))
         .build()
         .map_err(McError::from)?;
-    // Without a sink asked for, a study is recorded only beside its files. Resolved (and checked: never onto an
-    // input or a non-regular file) before any run, so a refused target costs nothing.
-    let default = req
-        .out
-        .as_ref()
-        .map(|_| PathBuf::from(format!("{}-mc.rrd", s.name)));
-    let sink = app::resolve_sink(
+    // Without a sink asked for, a study is recorded only beside its files.
+    let (sink, mut files) = app::prepare_outputs(
+        &req.scenario,
+        &s,
         req.sink.as_ref(),
         req.out.as_deref(),
         req.no_record,
-        default,
-    );
-    let inputs = app::input_files(&req.scenario, &s);
-    if let Some(rec::Sink::Save(path)) = &sink {
-        crate::output::check_target(path, &inputs)?;
-    }
-    let mut files = match req.out.as_deref() {
-        Some(dir) => Some(ResultFiles::create(dir)?.protecting(inputs)),
-        None => None,
-    };
+        req.out
+            .as_ref()
+            .map(|_| PathBuf::from(format!("{}-mc.rrd", s.name))),
+    )?;
     let mut runs_file = files
         .as_ref()
         .map(|f| f.csv_stream("mc_runs.csv"))

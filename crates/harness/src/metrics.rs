@@ -271,24 +271,33 @@ struct MapCache<T> {
 }
 
 impl<T: Clone> MapCache<T> {
-    /// The cached value if it was computed from exactly this key, else `compute()`'s, cached.
+    /// The cached value if it was computed from exactly the key `parts` (concatenated; compared in place, so a
+    /// hit, which is every step between scans, copies nothing), else `compute()`'s, cached with a copy of the key.
     fn get_or_compute(
         cache: &mut Option<Self>,
-        key: Vec<f64>,
+        parts: &[&[f64]],
         ids: &[u64],
         seen_truth: usize,
         compute: impl FnOnce() -> T,
     ) -> T {
         if let Some(c) = cache.as_ref()
-            && c.key == key
             && c.ids == ids
             && c.seen_truth == seen_truth
+            && c.key.len() == parts.iter().map(|p| p.len()).sum::<usize>()
+            && parts
+                .iter()
+                .scan(0, |at, p| {
+                    let part = &c.key[*at..*at + p.len()];
+                    *at += p.len();
+                    Some(part == *p)
+                })
+                .all(|same| same)
         {
             return c.value.clone();
         }
         let value = compute();
         *cache = Some(Self {
-            key,
+            key: parts.concat(),
             ids: ids.to_vec(),
             seen_truth,
             value: value.clone(),
@@ -297,30 +306,26 @@ impl<T: Clone> MapCache<T> {
     }
 }
 
-impl MapCache<()> {
-    /// The confirmed landmarks' ids and means, as one key.
-    fn gospa_key(filter: &dyn ekf::SlamFilter, confirmed: &[u64]) -> Vec<f64> {
-        confirmed
-            .iter()
-            .flat_map(|&id| {
-                let m = filter
-                    .landmark(id)
-                    .map_or([f64::NAN; 2], |(m, _)| [m[0], m[1]]);
-                [id as f64, m[0], m[1]]
-            })
-            .collect()
-    }
+/// The means of the `confirmed` landmarks.
+fn confirmed_means(filter: &dyn ekf::SlamFilter, confirmed: &[u64]) -> Vec<f64> {
+    confirmed
+        .iter()
+        .flat_map(|&id| {
+            filter
+                .landmark(id)
+                .map_or([f64::NAN; 2], |(m, _)| [m[0], m[1]])
+        })
+        .collect()
+}
 
-    /// The landmark means and the landmark block of Σ, column by column.
-    fn map_key(filter: &dyn ekf::SlamFilter) -> Vec<f64> {
-        let (mean, cov) = (filter.mean(), filter.cov());
-        let n = mean.len();
-        let mut key: Vec<f64> = mean.iter().skip(3).copied().collect();
-        for j in 3..n {
-            key.extend(cov.column(j).iter().skip(3));
-        }
-        key
-    }
+/// The landmark means, then the landmark block of Σ column by column, as slices of the filter's own storage
+/// (Σ is column-major).
+fn landmark_state(filter: &dyn ekf::SlamFilter) -> Vec<&[f64]> {
+    let (mean, cov) = (filter.mean().as_slice(), filter.cov().as_slice());
+    let n = mean.len();
+    std::iter::once(&mean[3.min(n)..])
+        .chain((3..n).map(|j| &cov[j * n + 3..(j + 1) * n]))
+        .collect()
 }
 
 /// How a sighting's truth label reads for scoring: the simulator's source, else the data set's id.
@@ -460,10 +465,15 @@ impl Metrics {
         let tentative_landmarks = (filter.landmark_ids().iter())
             .filter(|&&id| filter.landmark_status(id) == Some(ekf::LandmarkStatus::Tentative))
             .count();
-        let key = MapCache::gospa_key(filter, &confirmed);
         let seen = self.seen_truth.len();
         let mut cache = self.gospa_cache.take();
-        let g = MapCache::get_or_compute(&mut cache, key, &confirmed, seen, || self.gospa(filter));
+        let g = MapCache::get_or_compute(
+            &mut cache,
+            &[&confirmed_means(filter, &confirmed)],
+            &confirmed,
+            seen,
+            || self.gospa(filter),
+        );
         self.gospa_cache = cache;
         let est = filter.pose();
         let cov = filter.pose_cov();
@@ -481,13 +491,15 @@ impl Metrics {
         }
         let due = self.map_nees_every > 0 && k.is_multiple_of(self.map_nees_every);
         let (map_nees, map_dof) = if due {
-            let key = MapCache::map_key(filter);
             let seen = self.seen_truth.len();
             let mut cache = self.map_nees_cache.take();
-            let value =
-                MapCache::get_or_compute(&mut cache, key, filter.landmark_ids(), seen, || {
-                    self.map_nees(filter)
-                });
+            let value = MapCache::get_or_compute(
+                &mut cache,
+                &landmark_state(filter),
+                filter.landmark_ids(),
+                seen,
+                || self.map_nees(filter),
+            );
             self.map_nees_cache = cache;
             value
         } else {

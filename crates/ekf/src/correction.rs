@@ -13,11 +13,13 @@
 //! ```
 //!
 //! (the Joseph expansion uses `H Sigma = B^T` and `H Sigma H^T + Q = S`; it is exact, with no assumption that K
-//! is optimal). The commit then applies all of it in one read+write pass over the covariance, with each entry
-//! computed as `p_ij -+ sum_l (v_il v_jl) - sum_r ((k_ir b_jr) + (b_ir k_jr))`: the same floating-point
-//! operations for `(i, j)` and `(j, i)` (products and sums of two commute exactly), so the covariance stays
-//! exactly symmetric without a mirroring pass, and the terms are used as written, not re-factorised.
+//! is optimal). The commit then applies all of it in one read+write pass over the covariance: the standard form
+//! as `Sigma -= V V^T` in [`crate::gram`] (one fused multiply-add per term and entry), the Joseph form with each
+//! entry computed as `p_ij + sum_l (v_il v_jl) - sum_r ((k_ir b_jr) + (b_ir k_jr))`. Either way `(i, j)` and
+//! `(j, i)` get the same floating-point operations (products and sums of two commute exactly), so the covariance
+//! stays exactly symmetric without a mirroring pass, and the terms are used as written, not re-factorised.
 
+use crate::gram::subtract_gram;
 use crate::{CovarianceUpdate, DMatrix, Matrix2, Matrix2x3, Real};
 
 /// One observation's two rows of the measurement Jacobian `H`: non-zero only in the three pose columns and the
@@ -189,13 +191,18 @@ impl LowRank {
 
     /// `cov += U C U^T` in one pass; `cov` must be `dim x dim` and symmetric, and stays exactly symmetric.
     ///
-    /// Column by column, in strips of [`STRIP`] rows: a strip and the step's terms on its rows stay in the L1
-    /// cache while all the terms are applied, so each entry is read and written once from memory. Every entry
-    /// is computed with the same operations in the same order as its transpose, so the result is exactly
-    /// symmetric without a mirroring pass.
+    /// The standard form is `cov -= V V^T` ([`subtract_gram`]). The Joseph form goes column by column, in
+    /// strips of [`STRIP`] rows: a strip and the step's terms on its rows stay in the L1 cache while all the
+    /// terms are applied, so each entry is read and written once from memory. Every entry is computed with the
+    /// same operations in the same order as its transpose, so the result is exactly symmetric without a
+    /// mirroring pass.
     pub fn apply(&self, cov: &mut DMatrix<Real>) {
         let n = cov.nrows();
         if self.gram.ncols() == 0 {
+            return;
+        }
+        if self.form == CovarianceUpdate::Standard {
+            subtract_gram(cov, &self.gram);
             return;
         }
         for (j, column) in cov.as_mut_slice().chunks_exact_mut(n).enumerate() {
@@ -205,7 +212,7 @@ impl LowRank {
         }
     }
 
-    /// Entries `(i0.., j)` of column `j` (`strip`), corrected with every term in order.
+    /// Entries `(i0.., j)` of column `j` (`strip`), corrected with every Joseph-form term in order.
     fn correct_strip(&self, strip: &mut [Real], i0: usize, j: usize, n: usize) {
         let len = strip.len();
         fn rows(data: &[Real], n: usize, l: usize, i0: usize, len: usize) -> &[Real] {
@@ -216,46 +223,31 @@ impl LowRank {
             self.gains.as_slice(),
             self.cross.as_slice(),
         );
-        // Every observation contributes two columns, so the terms come in pairs.
+        // Every observation contributes two columns, so the terms come in pairs:
+        // p_ij += (v_i0 v_j0) + (v_i1 v_j1) - [((k_i0 b_j0) + (b_i0 k_j0)) + ((k_i1 b_j1) + (b_i1 k_j1))]
         for l in (0..self.gram.ncols() / 2).map(|q| 2 * q) {
-            let (v0, v1) = (rows(v, n, l, i0, len), rows(v, n, l + 1, i0, len));
-            let (c0, c1) = (v[l * n + j], v[(l + 1) * n + j]);
-            match self.form {
-                // p_ij -= (v_i0 v_j0) + (v_i1 v_j1)
-                CovarianceUpdate::Standard => {
-                    for ((pij, a0), a1) in strip.iter_mut().zip(v0).zip(v1) {
-                        *pij -= a0 * c0 + a1 * c1;
-                    }
-                }
-                // p_ij += (v_i0 v_j0) + (v_i1 v_j1) - [((k_i0 b_j0) + (b_i0 k_j0)) + ((k_i1 b_j1) + (b_i1 k_j1))]
-                CovarianceUpdate::Joseph => {
-                    let (k0, k1, b0, b1) = (
-                        rows(k, n, l, i0, len),
-                        rows(k, n, l + 1, i0, len),
-                        rows(b, n, l, i0, len),
-                        rows(b, n, l + 1, i0, len),
-                    );
-                    let (kj0, kj1, bj0, bj1) = (
-                        k[l * n + j],
-                        k[(l + 1) * n + j],
-                        b[l * n + j],
-                        b[(l + 1) * n + j],
-                    );
-                    // equal lengths up front, so the loop runs without bounds checks
-                    let (v0, v1, k0, k1, b0, b1) = (
-                        &v0[..len],
-                        &v1[..len],
-                        &k0[..len],
-                        &k1[..len],
-                        &b0[..len],
-                        &b1[..len],
-                    );
-                    for (i, pij) in strip.iter_mut().enumerate() {
-                        let gram = v0[i] * c0 + v1[i] * c1;
-                        let cross = (k0[i] * bj0 + b0[i] * kj0) + (k1[i] * bj1 + b1[i] * kj1);
-                        *pij += gram - cross;
-                    }
-                }
+            let at_j = |data: &[Real], l: usize| data[l * n + j];
+            let (vj0, vj1, kj0, kj1, bj0, bj1) = (
+                at_j(v, l),
+                at_j(v, l + 1),
+                at_j(k, l),
+                at_j(k, l + 1),
+                at_j(b, l),
+                at_j(b, l + 1),
+            );
+            // equal lengths up front, so the loop runs without bounds checks
+            let (v0, v1, k0, k1, b0, b1) = (
+                &rows(v, n, l, i0, len)[..len],
+                &rows(v, n, l + 1, i0, len)[..len],
+                &rows(k, n, l, i0, len)[..len],
+                &rows(k, n, l + 1, i0, len)[..len],
+                &rows(b, n, l, i0, len)[..len],
+                &rows(b, n, l + 1, i0, len)[..len],
+            );
+            for (i, pij) in strip.iter_mut().enumerate() {
+                let gram = v0[i] * vj0 + v1[i] * vj1;
+                let cross = (k0[i] * bj0 + b0[i] * kj0) + (k1[i] * bj1 + b1[i] * kj1);
+                *pij += gram - cross;
             }
         }
     }
@@ -366,10 +358,10 @@ mod tests {
         }
     }
 
-    /// The strip-wise pass gives bit for bit what the plain entry-by-entry pass (terms in order) gives, over
-    /// several pushes and across strips.
+    /// The commit gives bit for bit what the plain entry-by-entry pass (terms in order) gives, over several
+    /// pushes and across strips: fused multiply-adds in the standard form, products and sums in the Joseph form.
     #[test]
-    fn strip_wise_apply_is_bit_identical_to_the_plain_pass() {
+    fn apply_is_bit_identical_to_the_plain_pass() {
         for form in [CovarianceUpdate::Standard, CovarianceUpdate::Joseph] {
             for n in [5, 256, 300, 600] {
                 let p = spd(n);
@@ -394,10 +386,13 @@ mod tests {
                     for i in 0..n {
                         let mut x = plain[(i, j)];
                         for l in (0..v.ncols()).step_by(2) {
-                            let gram = v[(i, l)] * v[(j, l)] + v[(i, l + 1)] * v[(j, l + 1)];
                             x = match form {
-                                CovarianceUpdate::Standard => x - gram,
+                                CovarianceUpdate::Standard => {
+                                    let x = (-v[(i, l)]).mul_add(v[(j, l)], x);
+                                    (-v[(i, l + 1)]).mul_add(v[(j, l + 1)], x)
+                                }
                                 CovarianceUpdate::Joseph => {
+                                    let gram = v[(i, l)] * v[(j, l)] + v[(i, l + 1)] * v[(j, l + 1)];
                                     let cross = (kk[(i, l)] * bb[(j, l)] + bb[(i, l)] * kk[(j, l)])
                                         + (kk[(i, l + 1)] * bb[(j, l + 1)]
                                             + bb[(i, l + 1)] * kk[(j, l + 1)]);
@@ -414,7 +409,7 @@ mod tests {
                     .all(|(a, b)| a.to_bits() == b.to_bits());
                 assert!(
                     same,
-                    "{form:?} n = {n}: strip-wise pass differs from the plain one"
+                    "{form:?} n = {n}: the commit differs from the plain pass"
                 );
             }
         }

@@ -26,6 +26,7 @@ mod correction;
 mod eif;
 mod error;
 mod fej;
+mod gram;
 mod filter;
 mod ideal;
 mod iekf;

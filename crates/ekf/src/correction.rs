@@ -392,7 +392,8 @@ mod tests {
                                     (-v[(i, l + 1)]).mul_add(v[(j, l + 1)], x)
                                 }
                                 CovarianceUpdate::Joseph => {
-                                    let gram = v[(i, l)] * v[(j, l)] + v[(i, l + 1)] * v[(j, l + 1)];
+                                    let gram =
+                                        v[(i, l)] * v[(j, l)] + v[(i, l + 1)] * v[(j, l + 1)];
                                     let cross = (kk[(i, l)] * bb[(j, l)] + bb[(i, l)] * kk[(j, l)])
                                         + (kk[(i, l + 1)] * bb[(j, l + 1)]
                                             + bb[(i, l + 1)] * kk[(j, l + 1)]);

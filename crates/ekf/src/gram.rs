@@ -113,7 +113,7 @@ mod x86 {
     /// The CPU must have AVX-512F and FMA; `p` is `n x n` and `v` `n x m`, column-major.
     #[target_feature(enable = "avx512f,fma")]
     pub unsafe fn subtract_avx512(p: &mut [Real], v: &[Real], n: usize) {
-        debug_assert!(p.len() == n * n && v.len() % n == 0);
+        debug_assert!(p.len() == n * n && v.len().is_multiple_of(n));
         let m = v.len() / n;
         let (row_end, col_end) = (n / ROWS_512 * ROWS_512, n / COLS_512 * COLS_512);
         let (pp, vp) = (p.as_mut_ptr(), v.as_ptr());
@@ -160,7 +160,7 @@ mod x86 {
     /// The CPU must have AVX2 and FMA; `p` is `n x n` and `v` `n x m`, column-major.
     #[target_feature(enable = "avx2,fma")]
     pub unsafe fn subtract_avx2(p: &mut [Real], v: &[Real], n: usize) {
-        debug_assert!(p.len() == n * n && v.len() % n == 0);
+        debug_assert!(p.len() == n * n && v.len().is_multiple_of(n));
         let m = v.len() / n;
         let (row_end, col_end) = (n / ROWS_256 * ROWS_256, n / COLS_256 * COLS_256);
         let (pp, vp) = (p.as_mut_ptr(), v.as_ptr());

@@ -14,12 +14,12 @@
 //!
 //! (the Joseph expansion uses `H Sigma = B^T` and `H Sigma H^T + Q = S`; it is exact, with no assumption that K
 //! is optimal). The commit then applies all of it in one read+write pass over the covariance: the standard form
-//! as `Sigma -= V V^T` in [`crate::gram`] (one fused multiply-add per term and entry), the Joseph form with each
+//! as `Sigma -= V V^T` in [`crate::commit`] (one fused multiply-add per term and entry), the Joseph form with each
 //! entry computed as `p_ij + sum_l (v_il v_jl) - sum_r ((k_ir b_jr) + (b_ir k_jr))`. Either way `(i, j)` and
 //! `(j, i)` get the same floating-point operations (products and sums of two commute exactly), so the covariance
 //! stays exactly symmetric without a mirroring pass, and the terms are used as written, not re-factorised.
 
-use crate::gram::subtract_gram;
+use crate::commit::{add_joseph, subtract_gram};
 use crate::{CovarianceUpdate, DMatrix, Matrix2, Matrix2x3, Real};
 
 /// One observation's two rows of the measurement Jacobian `H`: non-zero only in the three pose columns and the
@@ -98,11 +98,6 @@ pub(crate) struct LowRank {
     gram: DMatrix<Real>,
     gains: DMatrix<Real>,
     cross: DMatrix<Real>,
-}
-
-/// Column `l` of an `n`-row column-major matrix.
-fn col(data: &[Real], n: usize, l: usize) -> &[Real] {
-    &data[l * n..(l + 1) * n]
 }
 
 /// `a` with the columns of `b` appended.
@@ -189,72 +184,16 @@ impl LowRank {
         self.u.iter().chain(self.c.iter()).all(|v| v.is_finite())
     }
 
-    /// `cov += U C U^T` in one pass; `cov` must be `dim x dim` and symmetric, and stays exactly symmetric.
-    ///
-    /// The standard form is `cov -= V V^T` ([`subtract_gram`]). The Joseph form goes column by column, in
-    /// strips of [`STRIP`] rows: a strip and the step's terms on its rows stay in the L1 cache while all the
-    /// terms are applied, so each entry is read and written once from memory. Every entry is computed with the
-    /// same operations in the same order as its transpose, so the result is exactly symmetric without a
-    /// mirroring pass.
+    /// `cov += U C U^T` in one pass; `cov` must be `dim x dim` and symmetric, and stays exactly symmetric:
+    /// `cov -= V V^T` ([`subtract_gram`]) in the standard form, `cov += V V^T - (K B^T + B K^T)`
+    /// ([`add_joseph`]) in the Joseph form.
     pub fn apply(&self, cov: &mut DMatrix<Real>) {
-        let n = cov.nrows();
-        if self.gram.ncols() == 0 {
-            return;
-        }
-        if self.form == CovarianceUpdate::Standard {
-            subtract_gram(cov, &self.gram);
-            return;
-        }
-        for (j, column) in cov.as_mut_slice().chunks_exact_mut(n).enumerate() {
-            for (s, strip) in column.chunks_mut(STRIP).enumerate() {
-                self.correct_strip(strip, s * STRIP, j, n);
-            }
-        }
-    }
-
-    /// Entries `(i0.., j)` of column `j` (`strip`), corrected with every Joseph-form term in order.
-    fn correct_strip(&self, strip: &mut [Real], i0: usize, j: usize, n: usize) {
-        let len = strip.len();
-        fn rows(data: &[Real], n: usize, l: usize, i0: usize, len: usize) -> &[Real] {
-            &col(data, n, l)[i0..i0 + len]
-        }
-        let (v, k, b) = (
-            self.gram.as_slice(),
-            self.gains.as_slice(),
-            self.cross.as_slice(),
-        );
-        // Every observation contributes two columns, so the terms come in pairs:
-        // p_ij += (v_i0 v_j0) + (v_i1 v_j1) - [((k_i0 b_j0) + (b_i0 k_j0)) + ((k_i1 b_j1) + (b_i1 k_j1))]
-        for l in (0..self.gram.ncols() / 2).map(|q| 2 * q) {
-            let at_j = |data: &[Real], l: usize| data[l * n + j];
-            let (vj0, vj1, kj0, kj1, bj0, bj1) = (
-                at_j(v, l),
-                at_j(v, l + 1),
-                at_j(k, l),
-                at_j(k, l + 1),
-                at_j(b, l),
-                at_j(b, l + 1),
-            );
-            // equal lengths up front, so the loop runs without bounds checks
-            let (v0, v1, k0, k1, b0, b1) = (
-                &rows(v, n, l, i0, len)[..len],
-                &rows(v, n, l + 1, i0, len)[..len],
-                &rows(k, n, l, i0, len)[..len],
-                &rows(k, n, l + 1, i0, len)[..len],
-                &rows(b, n, l, i0, len)[..len],
-                &rows(b, n, l + 1, i0, len)[..len],
-            );
-            for (i, pij) in strip.iter_mut().enumerate() {
-                let gram = v0[i] * vj0 + v1[i] * vj1;
-                let cross = (k0[i] * bj0 + b0[i] * kj0) + (k1[i] * bj1 + b1[i] * kj1);
-                *pij += gram - cross;
-            }
+        match self.form {
+            CovarianceUpdate::Standard => subtract_gram(cov, &self.gram),
+            CovarianceUpdate::Joseph => add_joseph(cov, &self.gram, &self.gains, &self.cross),
         }
     }
 }
-
-/// Rows of a strip of [`LowRank::apply`]: 2 KiB of a column, and as much of each term's column.
-const STRIP: usize = 256;
 
 #[cfg(test)]
 mod tests {

@@ -21,13 +21,13 @@
 
 mod anonymous;
 pub mod association;
+mod commit;
 mod config;
 mod correction;
 mod eif;
 mod error;
 mod fej;
 mod filter;
-mod gram;
 mod ideal;
 mod iekf;
 mod known_id;

@@ -1,0 +1,578 @@
+//! The commit of a correction to the dense symmetric covariance `P` (`n x n`), the one O(n^2 m) loop of an
+//! update: `P -= V V^T` in the standard form ([`subtract_gram`]), `P += V V^T - (K B^T + B K^T)` in the Joseph
+//! form ([`add_joseph`]), with thin `V`, `K`, `B` (`n x m`, two columns per observation).
+//!
+//! Each entry is computed on its own with a fixed sequence of floating-point operations:
+//! - standard: `p_ij <- fma(-v_il, v_jl, p_ij)` for `l = 0, 1, …, m - 1`, one correctly rounded fused
+//!   multiply-add per term (IEEE 754 `fusedMultiplyAdd`);
+//! - Joseph, per pair of columns `l, l + 1`: `p_ij <- p_ij + (gram - cross)` with
+//!   `gram = v_il v_jl + v_i,l+1 v_j,l+1` and `cross = (k_il b_jl + b_il k_jl) + (k_i,l+1 b_j,l+1 + b_i,l+1 k_j,l+1)`,
+//!   products and sums rounded apart (a fused form would not be symmetric in `i, j`).
+//!
+//! Hence the result is exactly symmetric (`(j, i)` sees the same products, and sums of two commute exactly), and
+//! it is the same bit for bit on every path below and every machine: a SIMD lane does to its entry exactly what
+//! the portable loop does, and an FMA is correctly rounded wherever it runs (in software on a CPU without one,
+//! which is slow but still exact).
+//!
+//! For the few terms of a step the loop is compute-bound unless each loaded row of the terms serves several
+//! columns: the SIMD paths keep a tile of `P` in registers while all the terms are applied, loading the tile's
+//! rows of the terms once per term for all its columns (standard: 16 rows x 8 columns with AVX-512, 8 x 4 with
+//! AVX2; Joseph: 8 x 8 and 4 x 4). Chosen at run time; elsewhere a portable loop over 256-row strips of a column,
+//! which stay in the L1 cache while the terms are applied.
+
+use crate::{DMatrix, Real};
+
+/// `p -= v v^T`, in place; `p` must be `n x n` and symmetric, `v` `n x m`.
+pub(crate) fn subtract_gram(p: &mut DMatrix<Real>, v: &DMatrix<Real>) {
+    let n = p.nrows();
+    assert!(
+        p.ncols() == n && v.nrows() == n,
+        "subtract_gram: P is {}x{}, V is {}x{}",
+        p.nrows(),
+        p.ncols(),
+        v.nrows(),
+        v.ncols()
+    );
+    if v.ncols() == 0 {
+        return;
+    }
+    let (p, v) = (p.as_mut_slice(), v.as_slice());
+    #[cfg(target_arch = "x86_64")]
+    {
+        if x86::has_avx512() {
+            // SAFETY: the CPU has the features the function is compiled for, and the slices are `n x n` and
+            // `n x m` column-major (checked above).
+            return unsafe { x86::subtract_avx512(p, v, n) };
+        }
+        if x86::has_avx2() {
+            // SAFETY: as above.
+            return unsafe { x86::subtract_avx2(p, v, n) };
+        }
+    }
+    subtract_portable(p, v, n);
+}
+
+/// `p += v v^T - (k b^T + b k^T)`, in place; `p` must be `n x n` and symmetric, `v`, `k`, `b` `n x m` with `m`
+/// even (two columns per observation).
+pub(crate) fn add_joseph(
+    p: &mut DMatrix<Real>,
+    v: &DMatrix<Real>,
+    k: &DMatrix<Real>,
+    b: &DMatrix<Real>,
+) {
+    let n = p.nrows();
+    let m = v.ncols();
+    assert!(
+        p.ncols() == n
+            && m.is_multiple_of(2)
+            && [v, k, b].iter().all(|t| t.nrows() == n && t.ncols() == m),
+        "add_joseph: P is {}x{}, V {}x{}, K {}x{}, B {}x{}",
+        p.nrows(),
+        p.ncols(),
+        v.nrows(),
+        m,
+        k.nrows(),
+        k.ncols(),
+        b.nrows(),
+        b.ncols()
+    );
+    if m == 0 {
+        return;
+    }
+    let terms = Joseph {
+        v: v.as_slice(),
+        k: k.as_slice(),
+        b: b.as_slice(),
+        n,
+    };
+    let p = p.as_mut_slice();
+    #[cfg(target_arch = "x86_64")]
+    {
+        if x86::has_avx512() {
+            // SAFETY: the CPU has the features the function is compiled for; the slices are `n x n` and `n x m`
+            // column-major (checked above).
+            return unsafe { x86::joseph_avx512(p, &terms) };
+        }
+        if x86::has_avx2() {
+            // SAFETY: as above.
+            return unsafe { x86::joseph_avx2(p, &terms) };
+        }
+    }
+    joseph_portable(p, &terms);
+}
+
+/// The Joseph-form terms, column-major, `n` rows each.
+struct Joseph<'a> {
+    v: &'a [Real],
+    k: &'a [Real],
+    b: &'a [Real],
+    n: usize,
+}
+
+impl Joseph<'_> {
+    fn pairs(&self) -> impl Iterator<Item = usize> + use<> {
+        (0..self.v.len() / self.n / 2).map(|q| 2 * q)
+    }
+
+    /// Entry `(i, j)` after all the terms: the reference every path agrees with.
+    #[inline(always)]
+    fn entry(&self, x: Real, i: usize, j: usize) -> Real {
+        let (v, k, b, n) = (self.v, self.k, self.b, self.n);
+        let mut x = x;
+        for l in self.pairs() {
+            let (l0, l1) = (l * n, (l + 1) * n);
+            let gram = v[l0 + i] * v[l0 + j] + v[l1 + i] * v[l1 + j];
+            let cross = (k[l0 + i] * b[l0 + j] + b[l0 + i] * k[l0 + j])
+                + (k[l1 + i] * b[l1 + j] + b[l1 + i] * k[l1 + j]);
+            x += gram - cross;
+        }
+        x
+    }
+}
+
+/// The portable Joseph path: column by column, a strip of rows at a time, every pair of terms applied to the
+/// strip in order.
+fn joseph_portable(p: &mut [Real], t: &Joseph<'_>) {
+    let n = t.n;
+    let rows = |data: &[Real], l: usize, i0: usize, len: usize| -> std::ops::Range<usize> {
+        debug_assert!(data.len() >= (l + 1) * n);
+        l * n + i0..l * n + i0 + len
+    };
+    for (j, column) in p.chunks_exact_mut(n).enumerate() {
+        for (s, strip) in column.chunks_mut(STRIP).enumerate() {
+            let (i0, len) = (s * STRIP, strip.len());
+            for l in t.pairs() {
+                let at_j = |data: &[Real], l: usize| data[l * n + j];
+                let (vj0, vj1, kj0, kj1, bj0, bj1) = (
+                    at_j(t.v, l),
+                    at_j(t.v, l + 1),
+                    at_j(t.k, l),
+                    at_j(t.k, l + 1),
+                    at_j(t.b, l),
+                    at_j(t.b, l + 1),
+                );
+                // equal lengths up front, so the loop runs without bounds checks
+                let (v0, v1, k0, k1, b0, b1) = (
+                    &t.v[rows(t.v, l, i0, len)],
+                    &t.v[rows(t.v, l + 1, i0, len)],
+                    &t.k[rows(t.k, l, i0, len)],
+                    &t.k[rows(t.k, l + 1, i0, len)],
+                    &t.b[rows(t.b, l, i0, len)],
+                    &t.b[rows(t.b, l + 1, i0, len)],
+                );
+                for (i, pij) in strip.iter_mut().enumerate() {
+                    let gram = v0[i] * vj0 + v1[i] * vj1;
+                    let cross = (k0[i] * bj0 + b0[i] * kj0) + (k1[i] * bj1 + b1[i] * kj1);
+                    *pij += gram - cross;
+                }
+            }
+        }
+    }
+}
+
+/// Entry `(i, j)` after all the terms: the reference every path agrees with.
+#[inline(always)]
+fn entry(x: Real, v: &[Real], n: usize, i: usize, j: usize) -> Real {
+    let mut x = x;
+    for l in 0..v.len() / n {
+        x = (-v[l * n + i]).mul_add(v[l * n + j], x);
+    }
+    x
+}
+
+/// Rows of a strip of the portable path: 2 KiB of a column.
+const STRIP: usize = 256;
+
+/// The portable path: column by column, a strip of rows at a time, every term applied to the strip in order.
+#[inline(always)]
+fn subtract_portable(p: &mut [Real], v: &[Real], n: usize) {
+    for (j, column) in p.chunks_exact_mut(n).enumerate() {
+        for (s, strip) in column.chunks_mut(STRIP).enumerate() {
+            let i0 = s * STRIP;
+            for v_l in v.chunks_exact(n) {
+                let c = v_l[j];
+                for (pij, vil) in strip.iter_mut().zip(&v_l[i0..]) {
+                    *pij = (-vil).mul_add(c, *pij);
+                }
+            }
+        }
+    }
+}
+
+/// Entries of the rows `rows` in the columns `cols`, each set to `f(p_ij, i, j)` (the edges the SIMD tiles do not
+/// cover).
+#[inline(always)]
+fn correct_entries(
+    p: &mut [Real],
+    n: usize,
+    rows: std::ops::Range<usize>,
+    cols: std::ops::Range<usize>,
+    f: impl Fn(Real, usize, usize) -> Real,
+) {
+    for j in cols {
+        for i in rows.clone() {
+            p[j * n + i] = f(p[j * n + i], i, j);
+        }
+    }
+}
+
+#[cfg(target_arch = "x86_64")]
+mod x86 {
+    use std::arch::x86_64::*;
+
+    use super::{Joseph, Real, correct_entries, entry};
+
+    pub fn has_avx512() -> bool {
+        is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma")
+    }
+
+    pub fn has_avx2() -> bool {
+        is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+    }
+
+    /// Rows and columns of an AVX-512 tile: 2 vectors of 8 rows, in 8 columns.
+    const ROWS_512: usize = 16;
+    const COLS_512: usize = 8;
+
+    /// # Safety
+    /// The CPU must have AVX-512F and FMA; `p` is `n x n` and `v` `n x m`, column-major.
+    #[target_feature(enable = "avx512f,fma")]
+    pub unsafe fn subtract_avx512(p: &mut [Real], v: &[Real], n: usize) {
+        debug_assert!(p.len() == n * n && v.len().is_multiple_of(n));
+        let m = v.len() / n;
+        let (row_end, col_end) = (n / ROWS_512 * ROWS_512, n / COLS_512 * COLS_512);
+        let (pp, vp) = (p.as_mut_ptr(), v.as_ptr());
+        for j0 in (0..col_end).step_by(COLS_512) {
+            for i0 in (0..row_end).step_by(ROWS_512) {
+                // SAFETY: rows i0..i0+16 <= n and columns j0..j0+8 <= n of P, rows i0..i0+16 and j0..j0+8 of
+                // the m columns of V: all inside the slices.
+                unsafe {
+                    let at = |q: usize, half: usize| pp.add((j0 + q) * n + i0 + 8 * half);
+                    let mut lo = [_mm512_setzero_pd(); COLS_512];
+                    let mut hi = [_mm512_setzero_pd(); COLS_512];
+                    for q in 0..COLS_512 {
+                        lo[q] = _mm512_loadu_pd(at(q, 0));
+                        hi[q] = _mm512_loadu_pd(at(q, 1));
+                    }
+                    for l in 0..m {
+                        let column = vp.add(l * n);
+                        let (a_lo, a_hi) = (
+                            _mm512_loadu_pd(column.add(i0)),
+                            _mm512_loadu_pd(column.add(i0 + 8)),
+                        );
+                        for q in 0..COLS_512 {
+                            let c = _mm512_set1_pd(*column.add(j0 + q));
+                            lo[q] = _mm512_fnmadd_pd(a_lo, c, lo[q]); // p - v_il v_jl, one rounding
+                            hi[q] = _mm512_fnmadd_pd(a_hi, c, hi[q]);
+                        }
+                    }
+                    for q in 0..COLS_512 {
+                        _mm512_storeu_pd(at(q, 0), lo[q]);
+                        _mm512_storeu_pd(at(q, 1), hi[q]);
+                    }
+                }
+            }
+        }
+        let f = |x, i, j| entry(x, v, n, i, j);
+        correct_entries(p, n, row_end..n, 0..col_end, f);
+        correct_entries(p, n, 0..n, col_end..n, f);
+    }
+
+    /// Rows and columns of an AVX2 tile: 2 vectors of 4 rows, in 4 columns.
+    const ROWS_256: usize = 8;
+    const COLS_256: usize = 4;
+
+    /// # Safety
+    /// The CPU must have AVX2 and FMA; `p` is `n x n` and `v` `n x m`, column-major.
+    #[target_feature(enable = "avx2,fma")]
+    pub unsafe fn subtract_avx2(p: &mut [Real], v: &[Real], n: usize) {
+        debug_assert!(p.len() == n * n && v.len().is_multiple_of(n));
+        let m = v.len() / n;
+        let (row_end, col_end) = (n / ROWS_256 * ROWS_256, n / COLS_256 * COLS_256);
+        let (pp, vp) = (p.as_mut_ptr(), v.as_ptr());
+        for j0 in (0..col_end).step_by(COLS_256) {
+            for i0 in (0..row_end).step_by(ROWS_256) {
+                // SAFETY: as in `subtract_avx512`, with 8-row, 4-column tiles.
+                unsafe {
+                    let at = |q: usize, half: usize| pp.add((j0 + q) * n + i0 + 4 * half);
+                    let mut lo = [_mm256_setzero_pd(); COLS_256];
+                    let mut hi = [_mm256_setzero_pd(); COLS_256];
+                    for q in 0..COLS_256 {
+                        lo[q] = _mm256_loadu_pd(at(q, 0));
+                        hi[q] = _mm256_loadu_pd(at(q, 1));
+                    }
+                    for l in 0..m {
+                        let column = vp.add(l * n);
+                        let (a_lo, a_hi) = (
+                            _mm256_loadu_pd(column.add(i0)),
+                            _mm256_loadu_pd(column.add(i0 + 4)),
+                        );
+                        for q in 0..COLS_256 {
+                            let c = _mm256_set1_pd(*column.add(j0 + q));
+                            lo[q] = _mm256_fnmadd_pd(a_lo, c, lo[q]);
+                            hi[q] = _mm256_fnmadd_pd(a_hi, c, hi[q]);
+                        }
+                    }
+                    for q in 0..COLS_256 {
+                        _mm256_storeu_pd(at(q, 0), lo[q]);
+                        _mm256_storeu_pd(at(q, 1), hi[q]);
+                    }
+                }
+            }
+        }
+        let f = |x, i, j| entry(x, v, n, i, j);
+        correct_entries(p, n, row_end..n, 0..col_end, f);
+        correct_entries(p, n, 0..n, col_end..n, f);
+    }
+
+    /// One Joseph pair's terms on a register tile, in the reference's order: `acc + (gram - cross)`.
+    macro_rules! joseph_tile {
+        ($vec:ty, $cols:expr, $load:ident, $store:ident, $set1:ident, $mul:ident, $add:ident,
+         $sub:ident, $zero:ident, $p:expr, $t:expr, $i0:expr, $j0:expr) => {{
+            let (pp, t, i0, j0): (*mut Real, &Joseph<'_>, usize, usize) = ($p, $t, $i0, $j0);
+            let n = t.n;
+            let (vp, kp, bp) = (t.v.as_ptr(), t.k.as_ptr(), t.b.as_ptr());
+            let mut acc: [$vec; $cols] = [$zero(); $cols];
+            for q in 0..$cols {
+                acc[q] = $load(pp.add((j0 + q) * n + i0));
+            }
+            for l in t.pairs() {
+                let (l0, l1) = (l * n, (l + 1) * n);
+                let (v0, v1) = ($load(vp.add(l0 + i0)), $load(vp.add(l1 + i0)));
+                let (k0, k1) = ($load(kp.add(l0 + i0)), $load(kp.add(l1 + i0)));
+                let (b0, b1) = ($load(bp.add(l0 + i0)), $load(bp.add(l1 + i0)));
+                for q in 0..$cols {
+                    let j = j0 + q;
+                    let gram = $add(
+                        $mul(v0, $set1(*vp.add(l0 + j))),
+                        $mul(v1, $set1(*vp.add(l1 + j))),
+                    );
+                    let cross0 = $add(
+                        $mul(k0, $set1(*bp.add(l0 + j))),
+                        $mul(b0, $set1(*kp.add(l0 + j))),
+                    );
+                    let cross1 = $add(
+                        $mul(k1, $set1(*bp.add(l1 + j))),
+                        $mul(b1, $set1(*kp.add(l1 + j))),
+                    );
+                    acc[q] = $add(acc[q], $sub(gram, $add(cross0, cross1)));
+                }
+            }
+            for q in 0..$cols {
+                $store(pp.add((j0 + q) * n + i0), acc[q]);
+            }
+        }};
+    }
+
+    /// Rows and columns of an AVX-512 Joseph tile (six term rows per pair leave room for 8 accumulators).
+    const JOSEPH_512: usize = 8;
+
+    /// # Safety
+    /// The CPU must have AVX-512F; `p` is `n x n` and the terms `n x m`, column-major.
+    #[target_feature(enable = "avx512f")]
+    pub unsafe fn joseph_avx512(p: &mut [Real], t: &Joseph<'_>) {
+        let n = t.n;
+        debug_assert!(p.len() == n * n);
+        let end = n / JOSEPH_512 * JOSEPH_512;
+        let pp = p.as_mut_ptr();
+        for j0 in (0..end).step_by(JOSEPH_512) {
+            for i0 in (0..end).step_by(JOSEPH_512) {
+                // SAFETY: rows i0..i0+8 <= n of columns j0..j0+8 <= n of P and of the terms' columns.
+                unsafe {
+                    joseph_tile!(
+                        __m512d,
+                        JOSEPH_512,
+                        _mm512_loadu_pd,
+                        _mm512_storeu_pd,
+                        _mm512_set1_pd,
+                        _mm512_mul_pd,
+                        _mm512_add_pd,
+                        _mm512_sub_pd,
+                        _mm512_setzero_pd,
+                        pp,
+                        t,
+                        i0,
+                        j0
+                    )
+                }
+            }
+        }
+        let f = |x, i, j| t.entry(x, i, j);
+        correct_entries(p, n, end..n, 0..end, f);
+        correct_entries(p, n, 0..n, end..n, f);
+    }
+
+    /// Rows and columns of an AVX2 Joseph tile.
+    const JOSEPH_256: usize = 4;
+
+    /// # Safety
+    /// The CPU must have AVX2; `p` is `n x n` and the terms `n x m`, column-major.
+    #[target_feature(enable = "avx2")]
+    pub unsafe fn joseph_avx2(p: &mut [Real], t: &Joseph<'_>) {
+        let n = t.n;
+        debug_assert!(p.len() == n * n);
+        let end = n / JOSEPH_256 * JOSEPH_256;
+        let pp = p.as_mut_ptr();
+        for j0 in (0..end).step_by(JOSEPH_256) {
+            for i0 in (0..end).step_by(JOSEPH_256) {
+                // SAFETY: as in `joseph_avx512`, with 4 x 4 tiles.
+                unsafe {
+                    joseph_tile!(
+                        __m256d,
+                        JOSEPH_256,
+                        _mm256_loadu_pd,
+                        _mm256_storeu_pd,
+                        _mm256_set1_pd,
+                        _mm256_mul_pd,
+                        _mm256_add_pd,
+                        _mm256_sub_pd,
+                        _mm256_setzero_pd,
+                        pp,
+                        t,
+                        i0,
+                        j0
+                    )
+                }
+            }
+        }
+        let f = |x, i, j| t.entry(x, i, j);
+        correct_entries(p, n, end..n, 0..end, f);
+        correct_entries(p, n, 0..n, end..n, f);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A deterministic dense symmetric matrix and a thin factor with entries of mixed sign and size.
+    fn inputs(n: usize, m: usize) -> (DMatrix<Real>, DMatrix<Real>) {
+        let a = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 13) % 11) as Real / 11.0 - 0.4);
+        let p = &a * a.transpose() + DMatrix::identity(n, n) * 0.1;
+        let v = DMatrix::from_fn(n, m, |i, l| {
+            (((i * 5 + l * 3) % 13) as Real * 0.07 - 0.4) * (1.0 + (i % 17) as Real).sqrt()
+        });
+        (p, v)
+    }
+
+    /// Each entry computed alone, terms in order: the definition.
+    fn reference(p: &DMatrix<Real>, v: &DMatrix<Real>) -> DMatrix<Real> {
+        let n = p.nrows();
+        DMatrix::from_fn(n, n, |i, j| entry(p[(i, j)], v.as_slice(), n, i, j))
+    }
+
+    fn bits(m: &DMatrix<Real>) -> Vec<u64> {
+        m.iter().map(|x| x.to_bits()).collect()
+    }
+
+    const SIZES: [usize; 14] = [1, 2, 3, 4, 7, 8, 9, 15, 16, 17, 31, 33, 257, 300];
+
+    /// Every path the machine can run gives the reference bit for bit, for sizes around the tile edges and for
+    /// one to eleven terms; the result is exactly symmetric and equals `P - V V^T` to rounding.
+    #[test]
+    fn every_path_gives_the_reference_bit_for_bit() {
+        type Path = (&'static str, fn(&mut [Real], &[Real], usize));
+        let mut paths: Vec<Path> = vec![("portable", subtract_portable)];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if x86::has_avx512() {
+                // SAFETY: the features were detected.
+                paths.push(("avx512", |p, v, n| unsafe { x86::subtract_avx512(p, v, n) }));
+            }
+            if x86::has_avx2() {
+                // SAFETY: the features were detected.
+                paths.push(("avx2", |p, v, n| unsafe { x86::subtract_avx2(p, v, n) }));
+            }
+        }
+        for n in SIZES {
+            for m in [1, 2, 3, 10, 11] {
+                let (p, v) = inputs(n, m);
+                let expected = reference(&p, &v);
+                let dense = &p - &v * v.transpose();
+                assert!(
+                    (&expected - &dense).amax() <= 1e-14 * p.amax(),
+                    "n = {n}, m = {m}: the reference is not P - V V^T"
+                );
+                assert_eq!(bits(&expected), bits(&expected.transpose()), "n = {n}");
+                for (name, path) in &paths {
+                    let mut got = p.clone();
+                    path(got.as_mut_slice(), v.as_slice(), n);
+                    assert_eq!(bits(&got), bits(&expected), "{name}: n = {n}, m = {m}");
+                }
+                let mut dispatched = p.clone();
+                subtract_gram(&mut dispatched, &v);
+                assert_eq!(bits(&dispatched), bits(&expected), "dispatch: n = {n}");
+            }
+        }
+    }
+
+    /// The terms are fused: the result differs from the separately rounded `p - v_il * v_jl` where that
+    /// rounding matters, so a path that multiplied and subtracted apart would fail the test above.
+    #[test]
+    fn the_terms_are_fused() {
+        // v = 1 + 2^-30: v^2 = 1 + 2^-29 + 2^-60, whose last term a separate product rounds away
+        let x = 1.0 + (2.0 as Real).powi(-30);
+        let mut p = DMatrix::from_element(1, 1, 1.0 + (2.0 as Real).powi(-29));
+        let v = DMatrix::from_element(1, 1, x);
+        subtract_gram(&mut p, &v);
+        assert_eq!(p[(0, 0)], -(2.0 as Real).powi(-60));
+        assert_eq!((1.0 + (2.0 as Real).powi(-29)) - x * x, 0.0);
+    }
+
+    /// The Joseph paths the machine can run give the reference bit for bit, for sizes around the tile edges and
+    /// one to five pairs of terms; the result is exactly symmetric and equals `P + V V^T - (K B^T + B K^T)`.
+    #[test]
+    fn every_joseph_path_gives_the_reference_bit_for_bit() {
+        type Path = (&'static str, fn(&mut [Real], &Joseph<'_>));
+        let mut paths: Vec<Path> = vec![("portable", joseph_portable)];
+        #[cfg(target_arch = "x86_64")]
+        {
+            if x86::has_avx512() {
+                // SAFETY: the features were detected.
+                paths.push(("avx512", |p, t| unsafe { x86::joseph_avx512(p, t) }));
+            }
+            if x86::has_avx2() {
+                // SAFETY: the features were detected.
+                paths.push(("avx2", |p, t| unsafe { x86::joseph_avx2(p, t) }));
+            }
+        }
+        for n in SIZES {
+            for m in [2, 4, 10] {
+                let (p, v) = inputs(n, m);
+                let k = DMatrix::from_fn(n, m, |i, l| ((i * 3 + l * 7) % 11) as Real * 0.05 - 0.25);
+                let b = DMatrix::from_fn(n, m, |i, l| ((i * 11 + l * 5) % 7) as Real * 0.3 - 1.0);
+                let terms = Joseph {
+                    v: v.as_slice(),
+                    k: k.as_slice(),
+                    b: b.as_slice(),
+                    n,
+                };
+                let expected = DMatrix::from_fn(n, n, |i, j| terms.entry(p[(i, j)], i, j));
+                let dense = &p + &v * v.transpose() - (&k * b.transpose() + &b * k.transpose());
+                assert!(
+                    (&expected - &dense).amax() <= 1e-13 * dense.amax().max(p.amax()),
+                    "n = {n}, m = {m}: the reference is not the Joseph form"
+                );
+                assert_eq!(bits(&expected), bits(&expected.transpose()), "n = {n}");
+                for (name, path) in &paths {
+                    let mut got = p.clone();
+                    path(got.as_mut_slice(), &terms);
+                    assert_eq!(bits(&got), bits(&expected), "{name}: n = {n}, m = {m}");
+                }
+                let mut dispatched = p.clone();
+                add_joseph(&mut dispatched, &v, &k, &b);
+                assert_eq!(bits(&dispatched), bits(&expected), "dispatch: n = {n}");
+            }
+        }
+    }
+
+    #[test]
+    fn no_terms_leave_the_matrix_alone() {
+        let (p, _) = inputs(9, 1);
+        let mut got = p.clone();
+        subtract_gram(&mut got, &DMatrix::zeros(9, 0));
+        let none = DMatrix::zeros(9, 0);
+        add_joseph(&mut got, &none, &none, &none);
+        assert_eq!(got, p);
+    }
+}

@@ -42,11 +42,11 @@ pub(crate) fn subtract_gram(p: &mut DMatrix<Real>, v: &DMatrix<Real>) {
         if x86::has_avx512() {
             // SAFETY: the CPU has the features the function is compiled for, and the slices are `n x n` and
             // `n x m` column-major (checked above).
-            return unsafe { x86::subtract_avx512(p, v, n) };
+            return unsafe { x86::avx512::subtract(p, v, n) };
         }
         if x86::has_avx2() {
             // SAFETY: as above.
-            return unsafe { x86::subtract_avx2(p, v, n) };
+            return unsafe { x86::avx2::subtract(p, v, n) };
         }
     }
     subtract_portable(p, v, n);
@@ -91,11 +91,11 @@ pub(crate) fn add_joseph(
         if x86::has_avx512() {
             // SAFETY: the CPU has the features the function is compiled for; the slices are `n x n` and `n x m`
             // column-major (checked above).
-            return unsafe { x86::joseph_avx512(p, &terms) };
+            return unsafe { x86::avx512::joseph(p, &terms) };
         }
         if x86::has_avx2() {
             // SAFETY: as above.
-            return unsafe { x86::joseph_avx2(p, &terms) };
+            return unsafe { x86::avx2::joseph(p, &terms) };
         }
     }
     joseph_portable(p, &terms);
@@ -218,10 +218,6 @@ fn correct_entries(
 
 #[cfg(target_arch = "x86_64")]
 mod x86 {
-    use std::arch::x86_64::*;
-
-    use super::{Joseph, Real, correct_entries, entry};
-
     pub fn has_avx512() -> bool {
         is_x86_feature_detected!("avx512f") && is_x86_feature_detected!("fma")
     }
@@ -230,215 +226,160 @@ mod x86 {
         is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
     }
 
-    /// Rows and columns of an AVX-512 tile: 2 vectors of 8 rows, in 8 columns.
-    const ROWS_512: usize = 16;
-    const COLS_512: usize = 8;
+    /// The two kernels for one instruction set: `$vec` holds `$lanes` rows of a column; a standard-form tile is
+    /// `$gram_vecs` vectors (`$gram_vecs * $lanes` rows) by `$gram_cols` columns, a Joseph tile (six term rows
+    /// live per pair) one vector by `$joseph_cols` columns. Intrinsics: unaligned load/store, broadcast,
+    /// `p - a b` fused, and the separately rounded `*`, `+`, `-`.
+    macro_rules! kernels {
+        ($isa:ident, $features:literal, $vec:ty, $lanes:literal, $gram_vecs:literal, $gram_cols:literal,
+         $joseph_cols:literal, $zero:ident, $load:ident, $store:ident, $set1:ident, $fnmadd:ident, $mul:ident,
+         $add:ident, $sub:ident) => {
+            pub mod $isa {
+                use std::arch::x86_64::*;
 
-    /// # Safety
-    /// The CPU must have AVX-512F and FMA; `p` is `n x n` and `v` `n x m`, column-major.
-    #[target_feature(enable = "avx512f,fma")]
-    pub unsafe fn subtract_avx512(p: &mut [Real], v: &[Real], n: usize) {
-        debug_assert!(p.len() == n * n && v.len().is_multiple_of(n));
-        let m = v.len() / n;
-        let (row_end, col_end) = (n / ROWS_512 * ROWS_512, n / COLS_512 * COLS_512);
-        let (pp, vp) = (p.as_mut_ptr(), v.as_ptr());
-        for j0 in (0..col_end).step_by(COLS_512) {
-            for i0 in (0..row_end).step_by(ROWS_512) {
-                // SAFETY: rows i0..i0+16 <= n and columns j0..j0+8 <= n of P, rows i0..i0+16 and j0..j0+8 of
-                // the m columns of V: all inside the slices.
-                unsafe {
-                    let at = |q: usize, half: usize| pp.add((j0 + q) * n + i0 + 8 * half);
-                    let mut lo = [_mm512_setzero_pd(); COLS_512];
-                    let mut hi = [_mm512_setzero_pd(); COLS_512];
-                    for q in 0..COLS_512 {
-                        lo[q] = _mm512_loadu_pd(at(q, 0));
-                        hi[q] = _mm512_loadu_pd(at(q, 1));
-                    }
-                    for l in 0..m {
-                        let column = vp.add(l * n);
-                        let (a_lo, a_hi) = (
-                            _mm512_loadu_pd(column.add(i0)),
-                            _mm512_loadu_pd(column.add(i0 + 8)),
-                        );
-                        for q in 0..COLS_512 {
-                            let c = _mm512_set1_pd(*column.add(j0 + q));
-                            lo[q] = _mm512_fnmadd_pd(a_lo, c, lo[q]); // p - v_il v_jl, one rounding
-                            hi[q] = _mm512_fnmadd_pd(a_hi, c, hi[q]);
+                use super::super::{Joseph, Real, correct_entries, entry};
+
+                /// `p -= v v^T`, tile by tile; the edges one entry at a time.
+                ///
+                /// # Safety
+                /// The CPU must have the features this is compiled for; `p` is `n x n` and `v` `n x m`,
+                /// column-major.
+                #[target_feature(enable = $features)]
+                pub unsafe fn subtract(p: &mut [Real], v: &[Real], n: usize) {
+                    debug_assert!(p.len() == n * n && v.len().is_multiple_of(n));
+                    const ROWS: usize = $gram_vecs * $lanes;
+                    let m = v.len() / n;
+                    let (row_end, col_end) = (n / ROWS * ROWS, n / $gram_cols * $gram_cols);
+                    let (pp, vp) = (p.as_mut_ptr(), v.as_ptr());
+                    for j0 in (0..col_end).step_by($gram_cols) {
+                        for i0 in (0..row_end).step_by(ROWS) {
+                            // SAFETY: rows i0..i0+ROWS <= n and columns j0..j0+cols <= n of P, and the same
+                            // rows of the m columns of V: all inside the slices.
+                            unsafe {
+                                let at =
+                                    |q: usize, r: usize| pp.add((j0 + q) * n + i0 + $lanes * r);
+                                let mut acc = [[$zero(); $gram_vecs]; $gram_cols];
+                                for (q, column) in acc.iter_mut().enumerate() {
+                                    for (r, x) in column.iter_mut().enumerate() {
+                                        *x = $load(at(q, r));
+                                    }
+                                }
+                                for l in 0..m {
+                                    let v_l = vp.add(l * n);
+                                    let mut a = [$zero(); $gram_vecs];
+                                    for (r, x) in a.iter_mut().enumerate() {
+                                        *x = $load(v_l.add(i0 + $lanes * r));
+                                    }
+                                    for (q, column) in acc.iter_mut().enumerate() {
+                                        let c = $set1(*v_l.add(j0 + q));
+                                        for (x, a) in column.iter_mut().zip(&a) {
+                                            *x = $fnmadd(*a, c, *x); // p - v_il v_jl, one rounding
+                                        }
+                                    }
+                                }
+                                for (q, column) in acc.iter().enumerate() {
+                                    for (r, x) in column.iter().enumerate() {
+                                        $store(at(q, r), *x);
+                                    }
+                                }
+                            }
                         }
                     }
-                    for q in 0..COLS_512 {
-                        _mm512_storeu_pd(at(q, 0), lo[q]);
-                        _mm512_storeu_pd(at(q, 1), hi[q]);
-                    }
+                    let f = |x, i, j| entry(x, v, n, i, j);
+                    correct_entries(p, n, row_end..n, 0..col_end, f);
+                    correct_entries(p, n, 0..n, col_end..n, f);
                 }
-            }
-        }
-        let f = |x, i, j| entry(x, v, n, i, j);
-        correct_entries(p, n, row_end..n, 0..col_end, f);
-        correct_entries(p, n, 0..n, col_end..n, f);
-    }
 
-    /// Rows and columns of an AVX2 tile: 2 vectors of 4 rows, in 4 columns.
-    const ROWS_256: usize = 8;
-    const COLS_256: usize = 4;
-
-    /// # Safety
-    /// The CPU must have AVX2 and FMA; `p` is `n x n` and `v` `n x m`, column-major.
-    #[target_feature(enable = "avx2,fma")]
-    pub unsafe fn subtract_avx2(p: &mut [Real], v: &[Real], n: usize) {
-        debug_assert!(p.len() == n * n && v.len().is_multiple_of(n));
-        let m = v.len() / n;
-        let (row_end, col_end) = (n / ROWS_256 * ROWS_256, n / COLS_256 * COLS_256);
-        let (pp, vp) = (p.as_mut_ptr(), v.as_ptr());
-        for j0 in (0..col_end).step_by(COLS_256) {
-            for i0 in (0..row_end).step_by(ROWS_256) {
-                // SAFETY: as in `subtract_avx512`, with 8-row, 4-column tiles.
-                unsafe {
-                    let at = |q: usize, half: usize| pp.add((j0 + q) * n + i0 + 4 * half);
-                    let mut lo = [_mm256_setzero_pd(); COLS_256];
-                    let mut hi = [_mm256_setzero_pd(); COLS_256];
-                    for q in 0..COLS_256 {
-                        lo[q] = _mm256_loadu_pd(at(q, 0));
-                        hi[q] = _mm256_loadu_pd(at(q, 1));
-                    }
-                    for l in 0..m {
-                        let column = vp.add(l * n);
-                        let (a_lo, a_hi) = (
-                            _mm256_loadu_pd(column.add(i0)),
-                            _mm256_loadu_pd(column.add(i0 + 4)),
-                        );
-                        for q in 0..COLS_256 {
-                            let c = _mm256_set1_pd(*column.add(j0 + q));
-                            lo[q] = _mm256_fnmadd_pd(a_lo, c, lo[q]);
-                            hi[q] = _mm256_fnmadd_pd(a_hi, c, hi[q]);
+                /// `p += v v^T - (k b^T + b k^T)`, tile by tile, each pair of terms in the reference's order
+                /// `acc + (gram - cross)`; the edges one entry at a time.
+                ///
+                /// # Safety
+                /// As for [`subtract`], with the terms `n x m`.
+                #[target_feature(enable = $features)]
+                pub unsafe fn joseph(p: &mut [Real], t: &Joseph<'_>) {
+                    let n = t.n;
+                    debug_assert!(p.len() == n * n);
+                    const COLS: usize = $joseph_cols;
+                    let (row_end, col_end) = (n / $lanes * $lanes, n / COLS * COLS);
+                    let (pp, vp, kp, bp) =
+                        (p.as_mut_ptr(), t.v.as_ptr(), t.k.as_ptr(), t.b.as_ptr());
+                    for j0 in (0..col_end).step_by(COLS) {
+                        for i0 in (0..row_end).step_by($lanes) {
+                            // SAFETY: as in `subtract`, with one vector of rows.
+                            unsafe {
+                                let at = |q: usize| pp.add((j0 + q) * n + i0);
+                                let mut acc = [$zero(); COLS];
+                                for (q, x) in acc.iter_mut().enumerate() {
+                                    *x = $load(at(q));
+                                }
+                                for l in t.pairs() {
+                                    let (l0, l1) = (l * n, (l + 1) * n);
+                                    let rows =
+                                        |base: *const Real, l: usize| $load(base.add(l + i0));
+                                    let (v0, v1) = (rows(vp, l0), rows(vp, l1));
+                                    let (k0, k1) = (rows(kp, l0), rows(kp, l1));
+                                    let (b0, b1) = (rows(bp, l0), rows(bp, l1));
+                                    for (q, x) in acc.iter_mut().enumerate() {
+                                        let at_j = |base: *const Real, l: usize| {
+                                            $set1(*base.add(l + j0 + q))
+                                        };
+                                        let gram =
+                                            $add($mul(v0, at_j(vp, l0)), $mul(v1, at_j(vp, l1)));
+                                        let cross0 =
+                                            $add($mul(k0, at_j(bp, l0)), $mul(b0, at_j(kp, l0)));
+                                        let cross1 =
+                                            $add($mul(k1, at_j(bp, l1)), $mul(b1, at_j(kp, l1)));
+                                        *x = $add(*x, $sub(gram, $add(cross0, cross1)));
+                                    }
+                                }
+                                for (q, x) in acc.iter().enumerate() {
+                                    $store(at(q), *x);
+                                }
+                            }
                         }
                     }
-                    for q in 0..COLS_256 {
-                        _mm256_storeu_pd(at(q, 0), lo[q]);
-                        _mm256_storeu_pd(at(q, 1), hi[q]);
-                    }
+                    let f = |x, i, j| t.entry(x, i, j);
+                    correct_entries(p, n, row_end..n, 0..col_end, f);
+                    correct_entries(p, n, 0..n, col_end..n, f);
                 }
             }
-        }
-        let f = |x, i, j| entry(x, v, n, i, j);
-        correct_entries(p, n, row_end..n, 0..col_end, f);
-        correct_entries(p, n, 0..n, col_end..n, f);
+        };
     }
 
-    /// One Joseph pair's terms on a register tile, in the reference's order: `acc + (gram - cross)`.
-    macro_rules! joseph_tile {
-        ($vec:ty, $cols:expr, $load:ident, $store:ident, $set1:ident, $mul:ident, $add:ident,
-         $sub:ident, $zero:ident, $p:expr, $t:expr, $i0:expr, $j0:expr) => {{
-            let (pp, t, i0, j0): (*mut Real, &Joseph<'_>, usize, usize) = ($p, $t, $i0, $j0);
-            let n = t.n;
-            let (vp, kp, bp) = (t.v.as_ptr(), t.k.as_ptr(), t.b.as_ptr());
-            let mut acc: [$vec; $cols] = [$zero(); $cols];
-            for q in 0..$cols {
-                acc[q] = $load(pp.add((j0 + q) * n + i0));
-            }
-            for l in t.pairs() {
-                let (l0, l1) = (l * n, (l + 1) * n);
-                let (v0, v1) = ($load(vp.add(l0 + i0)), $load(vp.add(l1 + i0)));
-                let (k0, k1) = ($load(kp.add(l0 + i0)), $load(kp.add(l1 + i0)));
-                let (b0, b1) = ($load(bp.add(l0 + i0)), $load(bp.add(l1 + i0)));
-                for q in 0..$cols {
-                    let j = j0 + q;
-                    let gram = $add(
-                        $mul(v0, $set1(*vp.add(l0 + j))),
-                        $mul(v1, $set1(*vp.add(l1 + j))),
-                    );
-                    let cross0 = $add(
-                        $mul(k0, $set1(*bp.add(l0 + j))),
-                        $mul(b0, $set1(*kp.add(l0 + j))),
-                    );
-                    let cross1 = $add(
-                        $mul(k1, $set1(*bp.add(l1 + j))),
-                        $mul(b1, $set1(*kp.add(l1 + j))),
-                    );
-                    acc[q] = $add(acc[q], $sub(gram, $add(cross0, cross1)));
-                }
-            }
-            for q in 0..$cols {
-                $store(pp.add((j0 + q) * n + i0), acc[q]);
-            }
-        }};
-    }
-
-    /// Rows and columns of an AVX-512 Joseph tile (six term rows per pair leave room for 8 accumulators).
-    const JOSEPH_512: usize = 8;
-
-    /// # Safety
-    /// The CPU must have AVX-512F; `p` is `n x n` and the terms `n x m`, column-major.
-    #[target_feature(enable = "avx512f")]
-    pub unsafe fn joseph_avx512(p: &mut [Real], t: &Joseph<'_>) {
-        let n = t.n;
-        debug_assert!(p.len() == n * n);
-        let end = n / JOSEPH_512 * JOSEPH_512;
-        let pp = p.as_mut_ptr();
-        for j0 in (0..end).step_by(JOSEPH_512) {
-            for i0 in (0..end).step_by(JOSEPH_512) {
-                // SAFETY: rows i0..i0+8 <= n of columns j0..j0+8 <= n of P and of the terms' columns.
-                unsafe {
-                    joseph_tile!(
-                        __m512d,
-                        JOSEPH_512,
-                        _mm512_loadu_pd,
-                        _mm512_storeu_pd,
-                        _mm512_set1_pd,
-                        _mm512_mul_pd,
-                        _mm512_add_pd,
-                        _mm512_sub_pd,
-                        _mm512_setzero_pd,
-                        pp,
-                        t,
-                        i0,
-                        j0
-                    )
-                }
-            }
-        }
-        let f = |x, i, j| t.entry(x, i, j);
-        correct_entries(p, n, end..n, 0..end, f);
-        correct_entries(p, n, 0..n, end..n, f);
-    }
-
-    /// Rows and columns of an AVX2 Joseph tile.
-    const JOSEPH_256: usize = 4;
-
-    /// # Safety
-    /// The CPU must have AVX2; `p` is `n x n` and the terms `n x m`, column-major.
-    #[target_feature(enable = "avx2")]
-    pub unsafe fn joseph_avx2(p: &mut [Real], t: &Joseph<'_>) {
-        let n = t.n;
-        debug_assert!(p.len() == n * n);
-        let end = n / JOSEPH_256 * JOSEPH_256;
-        let pp = p.as_mut_ptr();
-        for j0 in (0..end).step_by(JOSEPH_256) {
-            for i0 in (0..end).step_by(JOSEPH_256) {
-                // SAFETY: as in `joseph_avx512`, with 4 x 4 tiles.
-                unsafe {
-                    joseph_tile!(
-                        __m256d,
-                        JOSEPH_256,
-                        _mm256_loadu_pd,
-                        _mm256_storeu_pd,
-                        _mm256_set1_pd,
-                        _mm256_mul_pd,
-                        _mm256_add_pd,
-                        _mm256_sub_pd,
-                        _mm256_setzero_pd,
-                        pp,
-                        t,
-                        i0,
-                        j0
-                    )
-                }
-            }
-        }
-        let f = |x, i, j| t.entry(x, i, j);
-        correct_entries(p, n, end..n, 0..end, f);
-        correct_entries(p, n, 0..n, end..n, f);
-    }
+    kernels!(
+        avx512,
+        "avx512f,fma",
+        __m512d,
+        8,
+        2,
+        8,
+        8,
+        _mm512_setzero_pd,
+        _mm512_loadu_pd,
+        _mm512_storeu_pd,
+        _mm512_set1_pd,
+        _mm512_fnmadd_pd,
+        _mm512_mul_pd,
+        _mm512_add_pd,
+        _mm512_sub_pd
+    );
+    kernels!(
+        avx2,
+        "avx2,fma",
+        __m256d,
+        4,
+        2,
+        4,
+        4,
+        _mm256_setzero_pd,
+        _mm256_loadu_pd,
+        _mm256_storeu_pd,
+        _mm256_set1_pd,
+        _mm256_fnmadd_pd,
+        _mm256_mul_pd,
+        _mm256_add_pd,
+        _mm256_sub_pd
+    );
 }
 
 #[cfg(test)]
@@ -477,11 +418,13 @@ mod tests {
         {
             if x86::has_avx512() {
                 // SAFETY: the features were detected.
-                paths.push(("avx512", |p, v, n| unsafe { x86::subtract_avx512(p, v, n) }));
+                paths.push(("avx512", |p, v, n| unsafe {
+                    x86::avx512::subtract(p, v, n)
+                }));
             }
             if x86::has_avx2() {
                 // SAFETY: the features were detected.
-                paths.push(("avx2", |p, v, n| unsafe { x86::subtract_avx2(p, v, n) }));
+                paths.push(("avx2", |p, v, n| unsafe { x86::avx2::subtract(p, v, n) }));
             }
         }
         for n in SIZES {
@@ -529,11 +472,11 @@ mod tests {
         {
             if x86::has_avx512() {
                 // SAFETY: the features were detected.
-                paths.push(("avx512", |p, t| unsafe { x86::joseph_avx512(p, t) }));
+                paths.push(("avx512", |p, t| unsafe { x86::avx512::joseph(p, t) }));
             }
             if x86::has_avx2() {
                 // SAFETY: the features were detected.
-                paths.push(("avx2", |p, t| unsafe { x86::joseph_avx2(p, t) }));
+                paths.push(("avx2", |p, t| unsafe { x86::avx2::joseph(p, t) }));
             }
         }
         for n in SIZES {

@@ -61,6 +61,10 @@ pub enum RecorderError {
     #[error("series name {0:?} is not a single path part of ASCII letters, digits, `_` or `-`")]
     InvalidSeriesName(String),
 
+    /// The thread that builds a file recording's steps could not start, or stopped.
+    #[error("recording thread: {0}")]
+    Worker(String),
+
     #[error("the state covariance is {rows}×{cols}, not square")]
     NonSquareCovariance { rows: usize, cols: usize },
 }

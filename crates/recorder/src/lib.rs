@@ -13,6 +13,7 @@ pub mod geometry;
 pub mod paths;
 mod recorder;
 mod sink;
+mod steps;
 pub mod style;
 mod trajectory;
 

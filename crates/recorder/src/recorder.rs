@@ -1,42 +1,31 @@
 //! The recorder: plain data in, Rerun entities out (layout in [`crate::paths`]).
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::HashSet;
 use std::ffi::OsStr;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use rerun::blueprint::BlueprintActivation;
-use rerun::components::{MarkerShape, Radius, TextLogLevel};
+use rerun::components::{MarkerShape, Radius};
 use rerun::{
-    Arrows2D, AsComponents, Clear, Ellipses2D, Image, LineStrips2D, Points2D, RecordingStream,
-    RecordingStreamBuilder, Scalars, SeriesLines, SeriesPoints, TextLog, TimeColumn, Transform3D,
+    LineStrips2D, Points2D, RecordingStream, RecordingStreamBuilder, Scalars, SeriesPoints,
+    TimeColumn, Transform3D,
 };
 
 use crate::blueprint::Contents;
-use crate::emit::{Columns, Emitter, Placement, StepTime};
-use crate::geometry::{self, ELLIPSE_SCALE_95, Ellipse};
+use crate::emit::{Columns, Emitter};
+use crate::geometry;
 use crate::sink::{self, Sink};
+use crate::steps::{self, StepLogger, Steps};
 use crate::style::{self, Rgba};
-use crate::trajectory::Trajectory;
 use crate::{
-    Boundary, CompareMap, CompareSeries, EventLevel, McSeries, Real, RecorderError,
-    StepConsistency, StepFrame, WorldView, paths,
+    Boundary, CompareMap, CompareSeries, McSeries, Real, RecorderError, StepConsistency, StepFrame,
+    WorldView, paths,
 };
 
-/// Segments of a drawn covariance ellipse or circle.
+/// Segments of a drawn obstacle circle.
 const OUTLINE_SEGMENTS: usize = 48;
-/// Robot radius until a world says otherwise (e.g. recorded data without a world).
-const DEFAULT_ROBOT_RADIUS: Real = 0.1;
-/// Heading arrow length, in robot radii.
-const HEADING_LENGTH: Real = 2.5;
-/// Draw orders (higher on top): grid below paths below rays below uncertainty below robots.
+/// Draw order of the grid: below everything else.
 const ORDER_GRID: f32 = 5.0;
-const ORDER_TRAJECTORY: f32 = 15.0;
-const ORDER_RAYS: f32 = 18.0;
-const ORDER_COVARIANCE: f32 = 22.0;
-const ORDER_ROBOT: f32 = 40.0;
-/// A landmark ellipse is re-logged when it moved or changed by more than this share of its semi-major axis.
-const REDRAW_TOLERANCE: Real = 0.01;
 
 /// A `Save` recording being written under its temporary name.
 #[derive(Debug)]
@@ -54,22 +43,14 @@ struct PendingFile {
 pub struct Recorder {
     rec: RecordingStream,
     pending: Option<PendingFile>,
-    emit: Emitter,
-    robot_radius: Real,
-    true_trajectory: Trajectory,
-    est_trajectory: Trajectory,
-    /// The ellipse last logged per landmark id (to skip unchanged ones and clear those that leave the map).
-    landmark_ellipses: BTreeMap<u64, Ellipse>,
-    /// The landmark ids whose labels were logged last.
-    labelled_ids: Vec<u64>,
-    /// The state size the correlation image's labels were logged for.
-    correlation_labels: usize,
-    /// Entities whose static style has been logged.
+    /// Whether steps go straight to a live viewer (the layout is then sent at once).
+    live: bool,
+    /// Where the steps are logged (inline or on the recorder's thread), with their state.
+    steps: Steps,
+    /// Entities whose static style has been logged (Monte-Carlo and comparison series; the steps keep their own).
     styled: HashSet<String>,
-    /// What has been logged, for the layout.
+    /// What has been logged, for the layout (the steps' part is added on `finish`).
     contents: Contents,
-    /// Whether the true robot is on screen (cleared when the truth stops).
-    true_robot_shown: bool,
 }
 
 impl Recorder {
@@ -155,19 +136,14 @@ impl Recorder {
         // Only our own timelines: wall-clock log times would make two runs with the same seed differ.
         rec.set_log_time_enabled(false);
         rec.set_log_tick_enabled(false);
+        let live = emit.is_stream();
         let recorder = Self {
+            steps: Steps::new(StepLogger::new(rec.clone(), emit))?,
             rec,
             pending,
-            emit,
-            robot_radius: DEFAULT_ROBOT_RADIUS,
-            true_trajectory: Trajectory::new(paths::TRAJECTORY_TRUE),
-            est_trajectory: Trajectory::new(paths::TRAJECTORY_EST),
-            landmark_ellipses: BTreeMap::new(),
-            labelled_ids: Vec::new(),
-            correlation_labels: 0,
+            live,
             styled: HashSet::new(),
             contents: Contents::default(),
-            true_robot_shown: false,
         };
         // The 2D view is y-down; flipping y on the parent of everything spatial makes +y point up. Labels are
         // drawn in screen space, so they stay readable. Logged once the recorder exists, so that a failure
@@ -202,7 +178,7 @@ impl Recorder {
         boundary: Boundary,
     ) -> Result<(), RecorderError> {
         if world.robot_radius.is_finite() && world.robot_radius > 0.0 {
-            self.robot_radius = world.robot_radius;
+            self.steps.set_robot_radius(world.robot_radius)?;
         }
         let line = Radius::new_ui_points(1.5);
         let (outline, color, radius) = match boundary {
@@ -277,66 +253,15 @@ impl Recorder {
     }
 
     /// [`log_step`](Self::log_step) with the consistency figures a run may add (position and map NEES).
+    ///
+    /// For a file the step is built on the recorder's own thread (see `steps.rs`): an error of Rerun's
+    /// there comes back from a later call or from [`finish`](Self::finish).
     pub fn log_step_with(
         &mut self,
         frame: &StepFrame,
         extra: &StepConsistency,
     ) -> Result<(), RecorderError> {
-        let step =
-            i64::try_from(frame.step).map_err(|_| RecorderError::StepOutOfRange(frame.step))?;
-        let sim_time = Duration::try_from_secs_f64(frame.time)
-            .map_err(|_| RecorderError::InvalidTime(frame.time))?;
-        let t = StepTime { step, sim_time };
-        // Checked before anything of the step is logged, so that a bad matrix leaves no half-logged step.
-        let correlation = frame.covariance.map(style::correlation_image).transpose()?;
-        if self.emit.is_stream() {
-            t.set_on(&self.rec);
-        }
-
-        if let Some(pose) = frame.true_pose {
-            self.log_robot(paths::ROBOT_TRUE, t, pose, style::TRUTH)?;
-            let (path, points) = self.true_trajectory.push([pose[0], pose[1]]);
-            let points = points.to_vec();
-            self.log_trajectory(path, t, style::TRUE_TRAJECTORY, points)?;
-            self.true_robot_shown = true;
-        } else if self.true_robot_shown {
-            // The truth ended (a log's ground truth is shorter than its odometry): no stale true robot.
-            t.set_on(&self.rec);
-            self.rec.log(paths::ROBOT_TRUE, &Clear::flat())?;
-            self.true_robot_shown = false;
-        }
-        self.log_robot(paths::ROBOT_EST, t, frame.est_pose, style::ESTIMATE)?;
-        let (path, points) = self
-            .est_trajectory
-            .push([frame.est_pose[0], frame.est_pose[1]]);
-        let points = points.to_vec();
-        self.log_trajectory(path, t, style::ESTIMATE, points)?;
-        self.log_pose_ellipse(t, frame)?;
-        self.log_landmarks(t, frame)?;
-        self.log_rays(t, frame)?;
-        self.log_plots(t, frame, extra)?;
-        if let Some((rgb, size)) = correlation.filter(|(_, size)| size[0] > 0) {
-            t.set_on(&self.rec);
-            self.rec
-                .log(paths::CORRELATION, &Image::from_rgb24(rgb, size))?;
-            self.log_correlation_labels(size[0] as usize, frame)?;
-            self.contents.correlation = true;
-        }
-        if !frame.events.is_empty() {
-            t.set_on(&self.rec);
-            self.contents.events = true;
-        }
-        for event in frame.events {
-            let level = match event.level {
-                EventLevel::Info => TextLogLevel::INFO,
-                EventLevel::Warning => TextLogLevel::WARN,
-            };
-            self.rec.log(
-                paths::EVENTS,
-                &TextLog::new(event.text.as_str()).with_level(level),
-            )?;
-        }
-        self.emit.end_step(&self.rec)
+        self.steps.log(frame, extra)
     }
 
     /// Logs a Monte-Carlo average (bold) with its bounds (thin, grey) under `plots/mc/<name>/{mean,lo,hi}`.
@@ -539,7 +464,10 @@ impl Recorder {
     /// The layout is sent again (a file gets it only now) with only the plots that received data: a data set
     /// without ground truth shows no empty error or NEES panels.
     pub fn finish(mut self) -> Result<Option<PathBuf>, RecorderError> {
-        self.emit.flush(&self.rec)?;
+        let stepped = self.steps.finish()?;
+        self.contents.series.extend(stepped.series);
+        self.contents.correlation |= stepped.correlation;
+        self.contents.events |= stepped.events;
         self.send_blueprint()?;
         self.rec.flush_blocking()?;
         let Some(file) = self.pending.take() else {
@@ -576,229 +504,6 @@ impl Recorder {
         Ok(Some(file.path))
     }
 
-    /// Logs `style` as static data of `path` the first time `path` is used.
-    fn style_once(&mut self, path: &str, style: &[&dyn AsComponents]) -> Result<(), RecorderError> {
-        if !self.styled.contains(path) {
-            self.rec.log_static(path, &style.to_vec())?;
-            self.styled.insert(path.to_owned());
-        }
-        Ok(())
-    }
-
-    /// A robot as a circle of its radius with a heading arrow; size and colours are static.
-    fn log_robot(
-        &mut self,
-        path: &str,
-        t: StepTime,
-        pose: [Real; 3],
-        color: Rgba,
-    ) -> Result<(), RecorderError> {
-        let r = self.robot_radius;
-        self.style_once(
-            path,
-            &[
-                &Ellipses2D::update_fields()
-                    .with_half_sizes([[r as f32, r as f32]])
-                    .with_colors([color])
-                    .with_line_radii([Radius::new_ui_points(1.0)]),
-                &Arrows2D::update_fields()
-                    .with_colors([color])
-                    .with_radii([Radius::new_ui_points(1.5)])
-                    .with_draw_order(ORDER_ROBOT),
-            ],
-        )?;
-        let center = point([pose[0], pose[1]]);
-        let heading = point(geometry::heading(pose, HEADING_LENGTH * r));
-        self.emit.robot(&self.rec, path, t, center, heading)
-    }
-
-    fn log_trajectory(
-        &mut self,
-        path: String,
-        t: StepTime,
-        color: Rgba,
-        points: Vec<[f32; 2]>,
-    ) -> Result<(), RecorderError> {
-        self.style_once(
-            &path,
-            &[&LineStrips2D::update_fields()
-                .with_colors([color])
-                .with_radii([Radius::new_ui_points(1.0)])
-                .with_draw_order(ORDER_TRAJECTORY)],
-        )?;
-        self.emit.strips(&self.rec, &path, t, vec![points], None)
-    }
-
-    fn log_pose_ellipse(&mut self, t: StepTime, frame: &StepFrame) -> Result<(), RecorderError> {
-        self.style_once(
-            paths::ROBOT_EST_COV,
-            &[&LineStrips2D::update_fields()
-                .with_colors([style::ESTIMATE_COV])
-                .with_radii([Radius::new_ui_points(1.0)])
-                .with_draw_order(ORDER_COVARIANCE)],
-        )?;
-        let [x, y, _] = frame.est_pose;
-        let c = frame.est_pose_cov;
-        let strips: Vec<Vec<[f32; 2]>> = geometry::covariance_ellipse(
-            [x, y],
-            [[c[0][0], c[0][1]], [c[1][0], c[1][1]]],
-            ELLIPSE_SCALE_95,
-        )
-        .map(|e| to_f32(&e.outline(OUTLINE_SEGMENTS)))
-        .into_iter()
-        .collect();
-        // An invalid covariance logs an empty batch, so the previous ellipse does not linger.
-        self.emit
-            .strips(&self.rec, paths::ROBOT_EST_COV, t, strips, None)
-    }
-
-    /// Landmark means as labelled points, every step (the labels only when the set of ids changed); their 95 %
-    /// ellipses as one `Ellipses2D` per landmark, placed and rotated by a `Transform3D` (about 40 bytes instead
-    /// of a polyline's 400), with the style logged once as static data and the shape re-logged only when it
-    /// moved by more than [`REDRAW_TOLERANCE`] of its size: converged landmarks then cost nothing, which
-    /// matters for thousands of steps with a hundred of them.
-    fn log_landmarks(&mut self, t: StepTime, frame: &StepFrame) -> Result<(), RecorderError> {
-        self.style_once(
-            paths::LANDMARKS_EST,
-            &[&Points2D::update_fields()
-                .with_colors([style::ESTIMATE])
-                .with_radii([Radius::new_ui_points(3.0)])
-                .with_show_labels(true)],
-        )?;
-        let means: Vec<[f32; 2]> = frame.landmarks.iter().map(|l| point(l.mean)).collect();
-        self.emit
-            .positions(&self.rec, paths::LANDMARKS_EST, t, &means)?;
-        if !frame
-            .landmarks
-            .iter()
-            .map(|l| l.id)
-            .eq(self.labelled_ids.iter().copied())
-        {
-            self.labelled_ids = frame.landmarks.iter().map(|l| l.id).collect();
-            let labels: Vec<String> = self.labelled_ids.iter().map(u64::to_string).collect();
-            self.emit
-                .labels(&self.rec, paths::LANDMARKS_EST, t, &labels)?;
-        }
-        let mut drawn = BTreeMap::new();
-        for landmark in frame.landmarks {
-            let Some(ellipse) =
-                geometry::covariance_ellipse(landmark.mean, landmark.cov, ELLIPSE_SCALE_95)
-            else {
-                continue;
-            };
-            if let Some(last) = self.landmark_ellipses.remove(&landmark.id)
-                && !ellipse.differs_visibly(&last, REDRAW_TOLERANCE)
-            {
-                drawn.insert(landmark.id, last);
-                continue;
-            }
-            let path = paths::landmark_cov(landmark.id);
-            self.style_once(
-                &path,
-                &[&Ellipses2D::update_fields()
-                    .with_colors([style::ESTIMATE_COV])
-                    .with_line_radii([Radius::new_ui_points(1.0)])
-                    .with_draw_order(ORDER_COVARIANCE)],
-            )?;
-            let [cx, cy] = point(ellipse.center);
-            let placement = Placement {
-                translation: [cx, cy, 0.0],
-                angle: ellipse.angle as f32,
-                half_size: point(ellipse.semi_axes),
-            };
-            self.emit.ellipse(&self.rec, &path, t, placement)?;
-            drawn.insert(landmark.id, ellipse);
-        }
-        // What is left was drawn before but is not in this frame (or has no valid covariance now).
-        if !self.landmark_ellipses.is_empty() {
-            t.set_on(&self.rec);
-        }
-        for gone in self.landmark_ellipses.keys() {
-            self.rec.log(paths::landmark_cov(*gone), &Clear::flat())?;
-        }
-        self.landmark_ellipses = drawn;
-        Ok(())
-    }
-
-    fn log_rays(&mut self, t: StepTime, frame: &StepFrame) -> Result<(), RecorderError> {
-        self.style_once(
-            paths::RAYS,
-            &[&LineStrips2D::update_fields()
-                .with_radii([Radius::new_ui_points(0.75)])
-                .with_draw_order(ORDER_RAYS)],
-        )?;
-        let strips: Vec<Vec<[f32; 2]>> = frame
-            .rays
-            .iter()
-            .map(|ray| vec![point(ray.from), point(ray.to)])
-            .collect();
-        let colors: Vec<Rgba> = frame
-            .rays
-            .iter()
-            .map(|ray| style::ray_color(ray.kind))
-            .collect();
-        self.emit
-            .strips(&self.rec, paths::RAYS, t, strips, Some(&colors))
-    }
-
-    /// Row labels of the correlation image, left of it: the pose rows, then each landmark's first row (thinned to
-    /// about 24 labels), logged again only when the state grows.
-    fn log_correlation_labels(&mut self, n: usize, frame: &StepFrame) -> Result<(), RecorderError> {
-        if self.correlation_labels == n {
-            return Ok(());
-        }
-        self.correlation_labels = n;
-        let (positions, labels) = style::correlation_labels(n, frame.landmarks);
-        self.rec.log(
-            paths::CORRELATION_LABELS,
-            &Points2D::new(positions)
-                .with_labels(labels)
-                .with_radii([Radius::new_ui_points(0.5)])
-                .with_colors([style::LABEL])
-                .with_show_labels(true),
-        )?;
-        Ok(())
-    }
-
-    fn log_plots(
-        &mut self,
-        t: StepTime,
-        frame: &StepFrame,
-        extra: &StepConsistency,
-    ) -> Result<(), RecorderError> {
-        let (nees_lo, nees_hi) = split(frame.pose_nees_bounds);
-        let (pos_lo, pos_hi) = split(extra.position_nees_bounds);
-        let (map_lo, map_hi) = split(extra.map_nees_bounds);
-        let (nis_lo, nis_hi) = split(frame.nis_bounds);
-        let series = [
-            (paths::POSITION_ERROR, frame.position_error),
-            (paths::HEADING_ERROR, frame.heading_error),
-            (paths::POSE_NEES, frame.pose_nees),
-            (paths::POSE_NEES_BOUND_LO, nees_lo),
-            (paths::POSE_NEES_BOUND_HI, nees_hi),
-            (paths::POSITION_NEES, extra.position_nees),
-            (paths::POSITION_NEES_BOUND_LO, pos_lo),
-            (paths::POSITION_NEES_BOUND_HI, pos_hi),
-            (paths::MAP_NEES, extra.map_nees),
-            (paths::MAP_NEES_BOUND_LO, map_lo),
-            (paths::MAP_NEES_BOUND_HI, map_hi),
-            (paths::NIS, frame.nis),
-            (paths::NIS_BOUND_LO, nis_lo),
-            (paths::NIS_BOUND_HI, nis_hi),
-        ];
-        for (path, value) in series {
-            if let Some(value) = value.filter(|v| v.is_finite()) {
-                if !self.styled.contains(path) {
-                    let (name, color, width) = style::series_style(path);
-                    self.style_series(path, name, color, width, true)?;
-                    self.contents.series.insert(path);
-                }
-                self.emit.scalar(&self.rec, path, t, value)?;
-            }
-        }
-        Ok(())
-    }
-
     /// Logs a series' static line style the first time the series is used.
     fn style_series(
         &mut self,
@@ -809,14 +514,7 @@ impl Recorder {
         visible: bool,
     ) -> Result<(), RecorderError> {
         if self.styled.insert(path.to_owned()) {
-            self.rec.log_static(
-                path,
-                &SeriesLines::new()
-                    .with_colors([color])
-                    .with_widths([width])
-                    .with_names([name])
-                    .with_visible_series([visible]),
-            )?;
+            steps::log_series_style(&self.rec, path, name, color, width, visible)?;
         }
         Ok(())
     }
@@ -858,7 +556,7 @@ impl Recorder {
 
     /// Sends the layout to a live viewer at once; a file gets it on [`finish`](Self::finish).
     fn send_blueprint_live(&self) -> Result<(), RecorderError> {
-        if self.emit.is_stream() {
+        if self.live {
             self.send_layout(&self.contents.with_every_plot())?;
         }
         Ok(())
@@ -886,6 +584,8 @@ impl Drop for Recorder {
     /// A recording that was not finished is incomplete: close its file and delete it.
     fn drop(&mut self) {
         if let Some(file) = self.pending.take() {
+            // The steps' thread first, so that nothing is written after the file is gone.
+            let _ = self.steps.stop();
             self.rec.disconnect();
             // Nothing to report to from a destructor; a leftover `.partial` file is harmless and named as such.
             let _ = std::fs::remove_file(&file.partial);
@@ -904,10 +604,6 @@ fn point(p: [Real; 2]) -> [f32; 2] {
 
 fn to_f32(points: &[[Real; 2]]) -> Vec<[f32; 2]> {
     points.iter().map(|&p| point(p)).collect()
-}
-
-fn split(bounds: Option<(Real, Real)>) -> (Option<Real>, Option<Real>) {
-    bounds.map_or((None, None), |(lo, hi)| (Some(lo), Some(hi)))
 }
 
 fn check_series_name(name: &str) -> Result<(), RecorderError> {

@@ -22,8 +22,15 @@ use rerun::{
 use crate::style::Rgba;
 use crate::{RecorderError, paths};
 
-/// Steps buffered before the columns are sent: bounds the memory of a long run (about 2 MB at most).
-pub const FLUSH_STEPS: usize = 512;
+/// Steps buffered before the columns are sent, at most.
+///
+/// Every send makes one chunk per entity, and a chunk costs about 0.1 ms to build, encode and index in the
+/// file's footer whatever it holds (a run of 1000 steps has about 100 entities): so columns are sent rarely,
+/// when this many steps or [`FLUSH_BYTES`] of values were buffered, and at the end.
+pub const FLUSH_STEPS: usize = 4096;
+/// Bytes of buffered values (about what the columns will hold) that make the columns be sent: bounds the
+/// memory of a long run.
+pub const FLUSH_BYTES: usize = 4 << 20;
 
 /// A step's place on both timelines.
 #[derive(Clone, Copy, Debug)]
@@ -88,6 +95,32 @@ pub struct Placement {
     pub half_size: [f32; 2],
 }
 
+/// The size of a buffered value, for [`FLUSH_BYTES`].
+trait Weight {
+    fn bytes(&self) -> usize {
+        std::mem::size_of_val(self)
+    }
+}
+
+impl Weight for RobotRow {}
+impl Weight for Rgba {}
+impl Weight for [f32; 2] {}
+impl Weight for Placement {}
+impl Weight for f64 {}
+impl Weight for Vec<[f32; 2]> {
+    fn bytes(&self) -> usize {
+        std::mem::size_of_val(self.as_slice()) + 4
+    }
+}
+impl Weight for String {
+    fn bytes(&self) -> usize {
+        self.len() + 4
+    }
+}
+
+/// Bytes of a row's two times.
+const TIMES_BYTES: usize = 16;
+
 /// The rows of one entity so far, on both timelines.
 #[derive(Debug)]
 struct Rows<T> {
@@ -109,28 +142,39 @@ impl<T> Default for Rows<T> {
     }
 }
 
-impl<T> Rows<T> {
-    fn time(&mut self, t: StepTime) {
+impl<T: Weight> Rows<T> {
+    /// Appends a row's times; returns their size.
+    fn time(&mut self, t: StepTime) -> usize {
         self.steps.push(t.step);
         // `Duration` holds at most u64 nanoseconds; Rerun's timeline is i64 (292 years).
         self.nanos
             .push(i64::try_from(t.sim_time.as_nanos()).unwrap_or(i64::MAX));
+        TIMES_BYTES
     }
 
-    fn push_one(&mut self, t: StepTime, value: T) {
-        self.time(t);
+    /// Appends a row of one value; returns the bytes buffered.
+    fn push_one(&mut self, t: StepTime, value: T) -> usize {
+        let bytes = self.time(t) + value.bytes();
         self.values.push(value);
+        bytes
     }
 
-    fn push_many(&mut self, t: StepTime, values: impl IntoIterator<Item = T>) {
-        self.time(t);
+    /// Appends a row of any number of values; returns the bytes buffered.
+    fn push_many(&mut self, t: StepTime, values: impl IntoIterator<Item = T>) -> usize {
+        let mut bytes = self.time(t) + 8;
         let before = self.values.len();
-        self.values.extend(values);
+        for value in values {
+            bytes += value.bytes();
+            self.values.push(value);
+        }
         self.lengths
             .get_or_insert_with(Vec::new)
             .push(self.values.len() - before);
+        bytes
     }
+}
 
+impl<T> Rows<T> {
     fn times(&self) -> [TimeColumn; 2] {
         [
             TimeColumn::new_sequence(paths::STEP, self.steps.iter().copied()),
@@ -186,6 +230,8 @@ type RobotRow = ([f32; 2], [f32; 2]);
 #[derive(Debug, Default)]
 pub struct Columns {
     steps: usize,
+    /// About the bytes the buffered rows will take in the columns.
+    bytes: usize,
     robots: BTreeMap<String, Rows<RobotRow>>,
     strips: BTreeMap<String, Rows<Vec<[f32; 2]>>>,
     /// Colours of the strips of entities that have them (rays), one per strip.
@@ -218,7 +264,7 @@ impl Emitter {
                 Ok(rec.log(path, &[&circle as &dyn AsComponents, &arrow])?)
             }
             Self::Columns(c) => {
-                with_rows(&mut c.robots, path, |r| r.push_one(t, (center, vector)));
+                c.bytes += with_rows(&mut c.robots, path, |r| r.push_one(t, (center, vector)));
                 Ok(())
             }
         }
@@ -236,9 +282,9 @@ impl Emitter {
         match self {
             Self::Stream => Ok(rec.log(path, &strips(&row, colors))?),
             Self::Columns(c) => {
-                with_rows(&mut c.strips, path, |r| r.push_many(t, row));
+                c.bytes += with_rows(&mut c.strips, path, |r| r.push_many(t, row));
                 if let Some(colors) = colors {
-                    with_rows(&mut c.strip_colors, path, |r| {
+                    c.bytes += with_rows(&mut c.strip_colors, path, |r| {
                         r.push_many(t, colors.iter().copied())
                     });
                 }
@@ -257,7 +303,7 @@ impl Emitter {
         match self {
             Self::Stream => Ok(rec.log(path, &positions(row))?),
             Self::Columns(c) => {
-                with_rows(&mut c.positions, path, |r| {
+                c.bytes += with_rows(&mut c.positions, path, |r| {
                     r.push_many(t, row.iter().copied())
                 });
                 Ok(())
@@ -275,7 +321,7 @@ impl Emitter {
         match self {
             Self::Stream => Ok(rec.log(path, &labels(row))?),
             Self::Columns(c) => {
-                with_rows(&mut c.labels, path, |r| r.push_many(t, row.iter().cloned()));
+                c.bytes += with_rows(&mut c.labels, path, |r| r.push_many(t, row.iter().cloned()));
                 Ok(())
             }
         }
@@ -294,7 +340,7 @@ impl Emitter {
                 Ok(rec.log(path, &[&transform as &dyn AsComponents, &ellipse])?)
             }
             Self::Columns(c) => {
-                with_rows(&mut c.ellipses, path, |r| r.push_one(t, placement));
+                c.bytes += with_rows(&mut c.ellipses, path, |r| r.push_one(t, placement));
                 Ok(())
             }
         }
@@ -310,7 +356,7 @@ impl Emitter {
         match self {
             Self::Stream => Ok(rec.log(path, &Scalars::new([value]))?),
             Self::Columns(c) => {
-                with_rows(&mut c.scalars, path, |r| r.push_one(t, value));
+                c.bytes += with_rows(&mut c.scalars, path, |r| r.push_one(t, value));
                 Ok(())
             }
         }
@@ -320,7 +366,7 @@ impl Emitter {
     pub fn end_step(&mut self, rec: &RecordingStream) -> Result<(), RecorderError> {
         if let Self::Columns(c) = self {
             c.steps += 1;
-            if c.steps >= FLUSH_STEPS {
+            if c.steps >= FLUSH_STEPS || c.bytes >= FLUSH_BYTES {
                 c.flush(rec)?;
             }
         }
@@ -372,12 +418,17 @@ impl Columns {
             rec.send_columns(path, rows.times(), rows.columns(&arch)?)?;
         }
         self.steps = 0;
+        self.bytes = 0;
         Ok(())
     }
 }
 
 /// Appends to the rows of `path`, allocating its key only the first time (this runs about fifteen times a step).
-fn with_rows<T>(map: &mut BTreeMap<String, Rows<T>>, path: &str, push: impl FnOnce(&mut Rows<T>)) {
+fn with_rows<T>(
+    map: &mut BTreeMap<String, Rows<T>>,
+    path: &str,
+    push: impl FnOnce(&mut Rows<T>) -> usize,
+) -> usize {
     match map.get_mut(path) {
         Some(rows) => push(rows),
         None => push(map.entry(path.to_owned()).or_default()),

@@ -377,6 +377,15 @@ impl Emitter {
         matches!(self, Self::Stream)
     }
 
+    /// Sends what is buffered of an entity of line strips that will get no more rows (a closed trajectory
+    /// segment): its chunk is then built while the run goes on rather than at the end.
+    pub fn send_strips(&mut self, rec: &RecordingStream, path: &str) -> Result<(), RecorderError> {
+        match self {
+            Self::Stream => Ok(()),
+            Self::Columns(c) => c.send_strips(rec, path),
+        }
+    }
+
     /// Sends whatever is buffered.
     pub fn flush(&mut self, rec: &RecordingStream) -> Result<(), RecorderError> {
         match self {
@@ -387,6 +396,17 @@ impl Emitter {
 }
 
 impl Columns {
+    /// Sends the buffered rows of one entity of line strips (with their colours), if any.
+    fn send_strips(&mut self, rec: &RecordingStream, path: &str) -> Result<(), RecorderError> {
+        let Some(rows) = self.strips.remove(path) else {
+            return Ok(());
+        };
+        let colors = self.strip_colors.remove(path);
+        let arch = strips(&rows.values, colors.as_ref().map(|c| c.values.as_slice()));
+        rec.send_columns(path, rows.times(), rows.columns(&arch)?)?;
+        Ok(())
+    }
+
     fn flush(&mut self, rec: &RecordingStream) -> Result<(), RecorderError> {
         for (path, rows) in std::mem::take(&mut self.robots) {
             let (centers, vectors): (Vec<_>, Vec<_>) = rows.values.iter().copied().unzip();
@@ -395,11 +415,9 @@ impl Columns {
             columns.extend(rows.columns(&arrow)?);
             rec.send_columns(path, rows.times(), columns)?;
         }
-        let mut strip_colors = std::mem::take(&mut self.strip_colors);
-        for (path, rows) in std::mem::take(&mut self.strips) {
-            let colors = strip_colors.remove(&path);
-            let arch = strips(&rows.values, colors.as_ref().map(|c| c.values.as_slice()));
-            rec.send_columns(path, rows.times(), rows.columns(&arch)?)?;
+        let paths: Vec<String> = self.strips.keys().cloned().collect();
+        for path in paths {
+            self.send_strips(rec, &path)?;
         }
         for (path, rows) in std::mem::take(&mut self.positions) {
             rec.send_columns(path, rows.times(), rows.columns(&positions(&rows.values))?)?;

@@ -46,8 +46,11 @@ const ORDER_COVARIANCE: f32 = 22.0;
 const ORDER_ROBOT: f32 = 40.0;
 /// A landmark ellipse is re-logged when it moved or changed by more than this share of its semi-major axis.
 const REDRAW_TOLERANCE: Real = 0.01;
-/// Frames queued for the worker before `log_step` waits for it: bounds the memory a slow disk can take.
-const QUEUED_FRAMES: usize = 256;
+/// Frames handed to the worker at once: waking a thread costs several microseconds, about what a step's
+/// logging costs, so frames go in batches.
+const BATCH_FRAMES: usize = 64;
+/// Batches queued for the worker before `log_step` waits for it: bounds the memory a slow disk can take.
+const QUEUED_BATCHES: usize = 16;
 
 /// The state of a run's steps in the recording.
 pub struct StepLogger {
@@ -103,9 +106,7 @@ impl StepLogger {
         }
         if let Some(pose) = frame.true_pose {
             self.log_robot(paths::ROBOT_TRUE, t, pose, style::TRUTH)?;
-            let (path, points) = self.true_trajectory.push([pose[0], pose[1]]);
-            let points = points.to_vec();
-            self.log_trajectory(path, t, style::TRUE_TRAJECTORY, points)?;
+            self.log_trajectory(Path::True, t, [pose[0], pose[1]])?;
             self.true_robot_shown = true;
         } else if self.true_robot_shown {
             // The truth ended (a log's ground truth is shorter than its odometry): no stale true robot.
@@ -114,11 +115,8 @@ impl StepLogger {
             self.true_robot_shown = false;
         }
         self.log_robot(paths::ROBOT_EST, t, frame.est_pose, style::ESTIMATE)?;
-        let (path, points) = self
-            .est_trajectory
-            .push([frame.est_pose[0], frame.est_pose[1]]);
-        let points = points.to_vec();
-        self.log_trajectory(path, t, style::ESTIMATE, points)?;
+        let [x, y, _] = frame.est_pose;
+        self.log_trajectory(Path::Estimated, t, [x, y])?;
         self.log_pose_ellipse(t, frame)?;
         self.log_landmarks(t, frame)?;
         self.log_rays(t, frame)?;
@@ -155,18 +153,13 @@ impl StepLogger {
         Ok(std::mem::take(&mut self.contents))
     }
 
-    /// Logs the style `make` builds as static data of `path` the first time `path` is used (built only then:
-    /// serialising a style costs about a microsecond, and this is asked for every entity at every step).
+    /// Logs the style `make` builds as static data of `path` the first time `path` is used.
     fn style_once(
         &mut self,
         path: &str,
         make: impl FnOnce() -> Vec<SerializedComponentBatch>,
     ) -> Result<(), RecorderError> {
-        if !self.styled.contains(path) {
-            self.rec.log_static(path, &make())?;
-            self.styled.insert(path.to_owned());
-        }
-        Ok(())
+        style_once(&self.rec, &mut self.styled, path, make)
     }
 
     /// A robot as a circle of its radius with a heading arrow; size and colours are static.
@@ -195,21 +188,31 @@ impl StepLogger {
         self.emit.robot(&self.rec, path, t, center, heading)
     }
 
+    /// Appends a point to a trajectory and logs its open segment; a segment it closed is sent at once.
     fn log_trajectory(
         &mut self,
-        path: String,
+        which: Path,
         t: StepTime,
-        color: Rgba,
-        points: Vec<[f32; 2]>,
+        point: [Real; 2],
     ) -> Result<(), RecorderError> {
-        self.style_once(&path, || {
+        let (trajectory, color) = match which {
+            Path::True => (&mut self.true_trajectory, style::TRUE_TRAJECTORY),
+            Path::Estimated => (&mut self.est_trajectory, style::ESTIMATE),
+        };
+        let closed = trajectory.push(point);
+        if let Some(closed) = closed {
+            self.emit.send_strips(&self.rec, &closed)?;
+        }
+        let path = trajectory.path();
+        style_once(&self.rec, &mut self.styled, path, || {
             LineStrips2D::update_fields()
                 .with_colors([color])
                 .with_radii([Radius::new_ui_points(1.0)])
                 .with_draw_order(ORDER_TRAJECTORY)
                 .as_serialized_batches()
         })?;
-        self.emit.strips(&self.rec, &path, t, vec![points], None)
+        let points = trajectory.points().to_vec();
+        self.emit.strips(&self.rec, path, t, vec![points], None)
     }
 
     fn log_pose_ellipse(&mut self, t: StepTime, frame: &StepFrame) -> Result<(), RecorderError> {
@@ -371,7 +374,8 @@ impl StepLogger {
         ];
         for (path, value) in series {
             if let Some(value) = value.filter(|v| v.is_finite()) {
-                if self.styled.insert(path.to_owned()) {
+                if !self.styled.contains(path) {
+                    self.styled.insert(path.to_owned());
                     let (name, color, width) = style::series_style(path);
                     log_series_style(&self.rec, path, name, color, width, true)?;
                     self.contents.series.insert(path);
@@ -381,6 +385,28 @@ impl StepLogger {
         }
         Ok(())
     }
+}
+
+/// Which trajectory.
+#[derive(Clone, Copy)]
+enum Path {
+    True,
+    Estimated,
+}
+
+/// Logs the style `make` builds as static data of `path` the first time `path` is used (built only then:
+/// serialising a style costs about a microsecond, and this is asked for every entity at every step).
+fn style_once(
+    rec: &RecordingStream,
+    styled: &mut HashSet<String>,
+    path: &str,
+    make: impl FnOnce() -> Vec<SerializedComponentBatch>,
+) -> Result<(), RecorderError> {
+    if !styled.contains(path) {
+        rec.log_static(path, &make())?;
+        styled.insert(path.to_owned());
+    }
+    Ok(())
 }
 
 /// A series' static line style.
@@ -470,7 +496,7 @@ impl OwnedStep {
 
 /// What the worker is sent.
 pub enum Job {
-    Step(Box<OwnedStep>),
+    Steps(Vec<OwnedStep>),
     RobotRadius(Real),
 }
 
@@ -478,6 +504,8 @@ pub enum Job {
 pub enum Steps {
     Inline(Box<StepLogger>),
     Worker {
+        /// Frames not yet handed over.
+        batch: Vec<OwnedStep>,
         /// `None` once the worker was stopped.
         jobs: Option<SyncSender<Job>>,
         handle: Option<JoinHandle<Result<Contents, RecorderError>>>,
@@ -490,12 +518,13 @@ impl Steps {
         if logger.is_stream() {
             return Ok(Self::Inline(Box::new(logger)));
         }
-        let (jobs, queue) = std::sync::mpsc::sync_channel(QUEUED_FRAMES);
+        let (jobs, queue) = std::sync::mpsc::sync_channel(QUEUED_BATCHES);
         let handle = std::thread::Builder::new()
             .name("ekfslam_recorder".into())
             .spawn(move || work(logger, queue))
             .map_err(|source| RecorderError::Worker(source.to_string()))?;
         Ok(Self::Worker {
+            batch: Vec::with_capacity(BATCH_FRAMES),
             jobs: Some(jobs),
             handle: Some(handle),
         })
@@ -507,7 +536,10 @@ impl Steps {
                 logger.robot_radius = radius;
                 Ok(())
             }
-            Self::Worker { .. } => self.send(Job::RobotRadius(radius)),
+            Self::Worker { .. } => {
+                self.hand_over()?;
+                self.send(Job::RobotRadius(radius))
+            }
         }
     }
 
@@ -515,8 +547,26 @@ impl Steps {
         let t = checked_time(frame)?;
         match self {
             Self::Inline(logger) => logger.log(t, frame, extra),
-            Self::Worker { .. } => self.send(Job::Step(Box::new(OwnedStep::new(t, frame, extra)))),
+            Self::Worker { batch, .. } => {
+                batch.push(OwnedStep::new(t, frame, extra));
+                if batch.len() < BATCH_FRAMES {
+                    return Ok(());
+                }
+                self.hand_over()
+            }
         }
+    }
+
+    /// Sends the frames not yet handed over.
+    fn hand_over(&mut self) -> Result<(), RecorderError> {
+        let Self::Worker { batch, .. } = self else {
+            return Ok(());
+        };
+        if batch.is_empty() {
+            return Ok(());
+        }
+        let frames = std::mem::replace(batch, Vec::with_capacity(BATCH_FRAMES));
+        self.send(Job::Steps(frames))
     }
 
     fn send(&mut self, job: Job) -> Result<(), RecorderError> {
@@ -543,13 +593,16 @@ impl Steps {
     pub fn finish(&mut self) -> Result<Contents, RecorderError> {
         match self {
             Self::Inline(logger) => logger.finish(),
-            Self::Worker { .. } => self.stop(),
+            Self::Worker { .. } => {
+                self.hand_over()?;
+                self.stop()
+            }
         }
     }
 
     /// Closes the worker's queue and waits for it to send what it holds.
     pub fn stop(&mut self) -> Result<Contents, RecorderError> {
-        let Self::Worker { jobs, handle } = self else {
+        let Self::Worker { jobs, handle, .. } = self else {
             return Ok(Contents::default());
         };
         drop(jobs.take());
@@ -572,7 +625,11 @@ impl Drop for Steps {
 fn work(mut logger: StepLogger, queue: Receiver<Job>) -> Result<Contents, RecorderError> {
     for job in queue {
         match job {
-            Job::Step(step) => logger.log(step.t, &step.frame(), &step.extra)?,
+            Job::Steps(steps) => {
+                for step in steps {
+                    logger.log(step.t, &step.frame(), &step.extra)?;
+                }
+            }
             Job::RobotRadius(radius) => logger.robot_radius = radius,
         }
     }

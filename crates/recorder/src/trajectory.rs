@@ -17,6 +17,8 @@ pub const SEGMENT_POINTS: usize = 128;
 pub struct Trajectory {
     base: &'static str,
     index: usize,
+    /// The open segment's entity path (formatted once per segment, not per step).
+    path: String,
     points: Vec<[f32; 2]>,
 }
 
@@ -25,21 +27,38 @@ impl Trajectory {
         Self {
             base,
             index: 0,
+            path: format!("{base}/0"),
             points: Vec::with_capacity(SEGMENT_POINTS),
         }
     }
 
-    /// Appends a point and returns the entity path and points of the segment to log now.
-    pub fn push(&mut self, point: [Real; 2]) -> (String, &[[f32; 2]]) {
+    /// Appends a point; returns the path of the segment this closed, if it did (it gets no more rows).
+    /// [`path`](Self::path) and [`points`](Self::points) are then the segment to log now.
+    pub fn push(&mut self, point: [Real; 2]) -> Option<String> {
+        let mut closed = None;
         if self.points.len() == SEGMENT_POINTS {
             // Start the next segment at the last point, so the drawn path has no gap.
             let last = self.points[SEGMENT_POINTS - 1];
             self.points.clear();
             self.points.push(last);
             self.index += 1;
+            closed = Some(std::mem::replace(
+                &mut self.path,
+                format!("{}/{}", self.base, self.index),
+            ));
         }
         self.points.push([point[0] as f32, point[1] as f32]);
-        (format!("{}/{}", self.base, self.index), &self.points)
+        closed
+    }
+
+    /// The open segment's entity path.
+    pub fn path(&self) -> &str {
+        &self.path
+    }
+
+    /// The open segment's points.
+    pub fn points(&self) -> &[[f32; 2]] {
+        &self.points
     }
 }
 
@@ -52,7 +71,13 @@ mod tests {
         let mut t = Trajectory::new("world/trajectory/est");
         let mut segments: Vec<(String, Vec<[f32; 2]>)> = Vec::new();
         for i in 0..(2 * SEGMENT_POINTS + 10) {
-            let (path, points) = t.push([i as Real, 0.0]);
+            let closed = t.push([i as Real, 0.0]);
+            let (path, points) = (t.path().to_owned(), t.points());
+            // A closed segment is the one before the open one.
+            if let Some(closed) = closed {
+                assert_eq!(segments.last().map(|(p, _)| p), Some(&closed));
+                assert_ne!(closed, path);
+            }
             assert!(points.len() <= SEGMENT_POINTS);
             assert_eq!(points.last(), Some(&[i as f32, 0.0]));
             match segments.last_mut() {

@@ -327,20 +327,23 @@ impl Emitter {
         }
     }
 
-    pub fn ellipse(
+    /// One row of placed ellipses: one, or none to hide the last one.
+    pub fn ellipses(
         &mut self,
         rec: &RecordingStream,
         path: &str,
         t: StepTime,
-        placement: Placement,
+        placements: &[Placement],
     ) -> Result<(), RecorderError> {
         match self {
             Self::Stream => {
-                let (transform, ellipse) = placed_ellipse(&[placement]);
+                let (transform, ellipse) = placed_ellipse(placements);
                 Ok(rec.log(path, &[&transform as &dyn AsComponents, &ellipse])?)
             }
             Self::Columns(c) => {
-                c.bytes += with_rows(&mut c.ellipses, path, |r| r.push_one(t, placement));
+                c.bytes += with_rows(&mut c.ellipses, path, |r| {
+                    r.push_many(t, placements.iter().copied())
+                });
                 Ok(())
             }
         }

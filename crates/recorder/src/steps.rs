@@ -33,8 +33,6 @@ use crate::{
     paths,
 };
 
-/// Segments of a drawn covariance ellipse.
-const OUTLINE_SEGMENTS: usize = 48;
 /// Robot radius until a world says otherwise (e.g. recorded data without a world).
 pub const DEFAULT_ROBOT_RADIUS: Real = 0.1;
 /// Heading arrow length, in robot radii.
@@ -215,27 +213,27 @@ impl StepLogger {
         self.emit.strips(&self.rec, path, t, vec![points], None)
     }
 
+    /// The 95 % ellipse of the estimated position, drawn like the landmarks' (an `Ellipses2D` placed and
+    /// turned by its `Transform3D`: 28 bytes a step instead of a 49-point polyline's 392).
     fn log_pose_ellipse(&mut self, t: StepTime, frame: &StepFrame) -> Result<(), RecorderError> {
         self.style_once(paths::ROBOT_EST_COV, || {
-            LineStrips2D::update_fields()
+            Ellipses2D::update_fields()
                 .with_colors([style::ESTIMATE_COV])
-                .with_radii([Radius::new_ui_points(1.0)])
+                .with_line_radii([Radius::new_ui_points(1.0)])
                 .with_draw_order(ORDER_COVARIANCE)
                 .as_serialized_batches()
         })?;
         let [x, y, _] = frame.est_pose;
         let c = frame.est_pose_cov;
-        let strips: Vec<Vec<[f32; 2]>> = geometry::covariance_ellipse(
+        let placement = geometry::covariance_ellipse(
             [x, y],
             [[c[0][0], c[0][1]], [c[1][0], c[1][1]]],
             ELLIPSE_SCALE_95,
         )
-        .map(|e| to_f32(&e.outline(OUTLINE_SEGMENTS)))
-        .into_iter()
-        .collect();
+        .map(placement);
         // An invalid covariance logs an empty batch, so the previous ellipse does not linger.
         self.emit
-            .strips(&self.rec, paths::ROBOT_EST_COV, t, strips, None)
+            .ellipses(&self.rec, paths::ROBOT_EST_COV, t, placement.as_slice())
     }
 
     /// Landmark means as labelled points, every step (the labels only when the set of ids changed); their 95 %
@@ -286,13 +284,8 @@ impl StepLogger {
                     .with_draw_order(ORDER_COVARIANCE)
                     .as_serialized_batches()
             })?;
-            let [cx, cy] = point(ellipse.center);
-            let placement = Placement {
-                translation: [cx, cy, 0.0],
-                angle: ellipse.angle as f32,
-                half_size: point(ellipse.semi_axes),
-            };
-            self.emit.ellipse(&self.rec, &path, t, placement)?;
+            self.emit
+                .ellipses(&self.rec, &path, t, &[placement(ellipse)])?;
             drawn.insert(landmark.id, ellipse);
         }
         // What is left was drawn before but is not in this frame (or has no valid covariance now).
@@ -659,12 +652,18 @@ fn batches(parts: &[&dyn AsComponents]) -> Vec<SerializedComponentBatch> {
         .collect()
 }
 
-fn point(p: [Real; 2]) -> [f32; 2] {
-    [p[0] as f32, p[1] as f32]
+/// Where an ellipse's `Transform3D` puts and turns it, and its half sizes.
+fn placement(ellipse: Ellipse) -> Placement {
+    let [cx, cy] = point(ellipse.center);
+    Placement {
+        translation: [cx, cy, 0.0],
+        angle: ellipse.angle as f32,
+        half_size: point(ellipse.semi_axes),
+    }
 }
 
-fn to_f32(points: &[[Real; 2]]) -> Vec<[f32; 2]> {
-    points.iter().map(|&p| point(p)).collect()
+fn point(p: [Real; 2]) -> [f32; 2] {
+    [p[0] as f32, p[1] as f32]
 }
 
 fn split(bounds: Option<(Real, Real)>) -> (Option<Real>, Option<Real>) {

@@ -596,28 +596,50 @@ fn invalid_time_and_step_are_errors() {
 }
 
 /// The pose ellipse is the 95 % contour: every point d from the estimate has dᵀ Σ⁻¹ d = χ²₂(0.95) = 5.991
-/// (k ≈ 2.4477 standard deviations, not 1.96).
+/// (k ≈ 2.4477 standard deviations, not 1.96). It is an axis-aligned `Ellipses2D` placed and turned by the
+/// entity's `Transform3D`, so the outline is rebuilt from the logged centre, angle and half sizes.
 #[test]
 fn the_pose_ellipse_is_the_95_percent_contour() {
     let (mut recorder, storage) = Recorder::memory("ekfslam_test").expect("memory");
     log_run(&mut recorder);
     let chunks = memory_chunks(recorder, &storage);
-    let strips = rows::<rerun::components::LineStrip2D>(
+    let translations = rows::<rerun::components::Translation3D>(
         &chunks,
         paths::ROBOT_EST_COV,
-        rerun::LineStrips2D::descriptor_strips().component,
+        rerun::Transform3D::descriptor_translation().component,
     );
-    assert_eq!(strips.len(), STEPS as usize, "one ellipse per step");
+    let rotations = rows::<rerun::components::RotationAxisAngle>(
+        &chunks,
+        paths::ROBOT_EST_COV,
+        rerun::Transform3D::descriptor_rotation_axis_angle().component,
+    );
+    let half_sizes = rows::<rerun::components::HalfSize2D>(
+        &chunks,
+        paths::ROBOT_EST_COV,
+        Ellipses2D::descriptor_half_sizes().component,
+    );
+    assert_eq!(half_sizes.len(), STEPS as usize, "one ellipse per step");
     let chi2 = -2.0 * (0.05f64).ln();
-    for (step, batch) in strips {
-        let [x, y, _] = est_pose(step as u64);
-        let points = &batch[0].0;
-        assert!(points.len() >= 16, "a smooth outline");
-        for p in points {
-            let (dx, dy) = (f64::from(p.x()) - x, f64::from(p.y()) - y);
+    for ((step, center), ((_, rotation), (_, half_size))) in
+        translations.iter().zip(rotations.iter().zip(&half_sizes))
+    {
+        let [x, y, _] = est_pose(*step as u64);
+        let (cx, cy) = (f64::from(center[0].0.x()), f64::from(center[0].0.y()));
+        assert!(
+            (cx - x).abs() < 1e-6 && (cy - y).abs() < 1e-6,
+            "centred on the estimate"
+        );
+        assert_eq!(rotation[0].0.axis, [0.0, 0.0, 1.0].into(), "turned about z");
+        let angle = f64::from(rotation[0].0.angle.radians());
+        let (a, b) = (f64::from(half_size[0].0.x()), f64::from(half_size[0].0.y()));
+        for i in 0..32 {
+            let t = std::f64::consts::TAU * f64::from(i) / 32.0;
+            let (u, v) = (a * t.cos(), b * t.sin());
+            let dx = angle.cos() * u - angle.sin() * v;
+            let dy = angle.sin() * u + angle.cos() * v;
             let m = dx * dx / 0.01 + dy * dy / 0.02;
             assert!(
-                (m - chi2).abs() <= 1e-4 * chi2,
+                (m - chi2).abs() <= 1e-5 * chi2,
                 "step {step}: dᵀΣ⁻¹d = {m}, not {chi2}"
             );
         }

@@ -211,15 +211,20 @@ pub struct TimingReport {
     /// The same plus the Rerun recording, seconds.
     pub step_s_with_recording: f64,
     pub recording_enabled: bool,
+    /// The whole run, seconds: opening the recording, every step, and finishing the recording (a file's last
+    /// columns, footer and sync), as a user waits for it; not reading the scenario or writing the result files.
+    /// With and without `--no-record`, the recording's share of a run.
+    pub wall_s: f64,
     /// `filter.update` (association, correction, landmark management) per step with observations, seconds.
     pub update_s_per_scan: Option<f64>,
     pub version: &'static str,
 }
 
 impl TimingReport {
-    fn new(t: &Timing, recording: bool) -> Self {
+    fn new(t: &Timing, recording: bool, wall: std::time::Duration) -> Self {
         let n = t.steps.max(1) as f64;
         Self {
+            wall_s: wall.as_secs_f64(),
             steps: t.steps,
             step_s_without_recording: t.compute.as_secs_f64() / n,
             step_s_with_recording: (t.compute + t.recording).as_secs_f64() / n,
@@ -325,6 +330,7 @@ pub fn run(req: &RunRequest) -> Result<RunOutcome, AppError> {
             ));
         }
     }
+    let started = std::time::Instant::now();
     let mut _partial = None;
     let mut recorder = match &sink {
         Some(sink) => {
@@ -375,7 +381,7 @@ pub fn run(req: &RunRequest) -> Result<RunOutcome, AppError> {
         }
         None => (None, None),
     };
-    let timing = TimingReport::new(&run_timing, recording);
+    let timing = TimingReport::new(&run_timing, recording, started.elapsed());
     let files = match files {
         Some(mut f) => {
             f.text("scenario.toml", &cfg.scenario_toml)?;

@@ -464,11 +464,13 @@ impl Recorder {
     /// The layout is sent again (a file gets it only now) with only the plots that received data: a data set
     /// without ground truth shows no empty error or NEES panels.
     pub fn finish(mut self) -> Result<Option<PathBuf>, RecorderError> {
-        let stepped = self.steps.finish()?;
+        let stepped = self.steps.contents()?;
         self.contents.series.extend(stepped.series);
         self.contents.correlation |= stepped.correlation;
         self.contents.events |= stepped.events;
+        // Sent while the steps' thread sends its last columns.
         self.send_blueprint()?;
+        self.steps.finish()?;
         self.rec.flush_blocking()?;
         let Some(file) = self.pending.take() else {
             return Ok(None);

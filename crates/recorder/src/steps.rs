@@ -145,10 +145,9 @@ impl StepLogger {
         self.emit.end_step(&self.rec)
     }
 
-    /// Sends whatever is buffered; returns what the steps logged, for the layout.
-    fn finish(&mut self) -> Result<Contents, RecorderError> {
-        self.emit.flush(&self.rec)?;
-        Ok(std::mem::take(&mut self.contents))
+    /// Sends whatever is buffered.
+    fn flush(&mut self) -> Result<(), RecorderError> {
+        self.emit.flush(&self.rec)
     }
 
     /// Logs the style `make` builds as static data of `path` the first time `path` is used.
@@ -491,6 +490,8 @@ impl OwnedStep {
 pub enum Job {
     Steps(Vec<OwnedStep>),
     RobotRadius(Real),
+    /// Send back what the steps logged (all frames sent before are logged by then).
+    Contents(SyncSender<Contents>),
 }
 
 /// Where a run's steps are logged: on the caller's thread (a live viewer) or on a worker (a file).
@@ -501,7 +502,7 @@ pub enum Steps {
         batch: Vec<OwnedStep>,
         /// `None` once the worker was stopped.
         jobs: Option<SyncSender<Job>>,
-        handle: Option<JoinHandle<Result<Contents, RecorderError>>>,
+        handle: Option<JoinHandle<Result<(), RecorderError>>>,
     },
 }
 
@@ -576,16 +577,34 @@ impl Steps {
         // The worker stopped on an error: that error is the answer (and later calls get a plain one).
         match self.stop() {
             Err(err) => Err(err),
-            Ok(_) => Err(RecorderError::Worker(
+            Ok(()) => Err(RecorderError::Worker(
                 "the recording stopped after an earlier error".into(),
             )),
         }
     }
 
-    /// Sends what is buffered and returns what the steps logged (for the layout); stops the worker.
-    pub fn finish(&mut self) -> Result<Contents, RecorderError> {
+    /// What the steps logged, for the layout, once every frame given so far is logged. The worker then
+    /// still sends its last columns: the caller can send the layout meanwhile, then [`finish`](Self::finish).
+    pub fn contents(&mut self) -> Result<Contents, RecorderError> {
         match self {
-            Self::Inline(logger) => logger.finish(),
+            Self::Inline(logger) => Ok(logger.contents.clone()),
+            Self::Worker { .. } => {
+                self.hand_over()?;
+                let (reply, answer) = std::sync::mpsc::sync_channel(1);
+                self.send(Job::Contents(reply))?;
+                match answer.recv() {
+                    Ok(contents) => Ok(contents),
+                    // The worker stopped on an error before it got there.
+                    Err(_) => self.stop().map(|()| Contents::default()),
+                }
+            }
+        }
+    }
+
+    /// Sends what is buffered; stops the worker.
+    pub fn finish(&mut self) -> Result<(), RecorderError> {
+        match self {
+            Self::Inline(logger) => logger.flush(),
             Self::Worker { .. } => {
                 self.hand_over()?;
                 self.stop()
@@ -594,16 +613,16 @@ impl Steps {
     }
 
     /// Closes the worker's queue and waits for it to send what it holds.
-    pub fn stop(&mut self) -> Result<Contents, RecorderError> {
+    pub fn stop(&mut self) -> Result<(), RecorderError> {
         let Self::Worker { jobs, handle, .. } = self else {
-            return Ok(Contents::default());
+            return Ok(());
         };
         drop(jobs.take());
         match handle.take() {
             Some(handle) => handle
                 .join()
                 .map_err(|_| RecorderError::Worker("the recording thread panicked".into()))?,
-            None => Ok(Contents::default()),
+            None => Ok(()),
         }
     }
 }
@@ -615,7 +634,7 @@ impl Drop for Steps {
     }
 }
 
-fn work(mut logger: StepLogger, queue: Receiver<Job>) -> Result<Contents, RecorderError> {
+fn work(mut logger: StepLogger, queue: Receiver<Job>) -> Result<(), RecorderError> {
     for job in queue {
         match job {
             Job::Steps(steps) => {
@@ -624,9 +643,13 @@ fn work(mut logger: StepLogger, queue: Receiver<Job>) -> Result<Contents, Record
                 }
             }
             Job::RobotRadius(radius) => logger.robot_radius = radius,
+            Job::Contents(reply) => {
+                // Nobody waiting is no error: the layout is then simply not sent.
+                let _ = reply.send(logger.contents.clone());
+            }
         }
     }
-    logger.finish()
+    logger.flush()
 }
 
 /// The frame's place on both timelines, and its covariance's shape, checked: the errors a caller can cause.

@@ -317,6 +317,7 @@ pub const TIMING_SCALARS: &[(&str, &str, &str, f64)] = &[
         "µs",
         1e6,
     ),
+    ("wall_s", "wall time of the run", "s", 1.0),
     ("seconds", "wall time", "s", 1.0),
     ("threads", "threads", "", 1.0),
     ("runs_per_second", "runs per second", "1/s", 1.0),

@@ -17,7 +17,7 @@ mod steps;
 pub mod style;
 mod trajectory;
 
-pub use emit::FLUSH_STEPS;
+pub use emit::{FLUSH_BYTES, FLUSH_STEPS};
 pub use error::RecorderError;
 pub use geometry::ELLIPSE_SCALE_95;
 pub use recorder::Recorder;

@@ -4,8 +4,9 @@ use std::collections::BTreeSet;
 use std::path::Path;
 
 use ekfslam_recorder::{
-    CompareMap, CompareSeries, Event, EventLevel, FLUSH_STEPS, LandmarkEstimate, McSeries, Ray,
-    RayKind, Recorder, RecorderError, Shape, Sink, StepConsistency, StepFrame, WorldView, paths,
+    CompareMap, CompareSeries, Event, EventLevel, FLUSH_BYTES, FLUSH_STEPS, LandmarkEstimate,
+    McSeries, Ray, RayKind, Recorder, RecorderError, Shape, Sink, StepConsistency, StepFrame,
+    WorldView, paths,
 };
 use nalgebra::DMatrix;
 use re_log_encoding::DecoderApp;
@@ -785,6 +786,68 @@ fn a_file_recording_sent_in_columns_holds_what_a_live_one_streams() {
     );
     let temporal = file_chunks.iter().filter(|c| !c.is_static()).count();
     assert!(temporal < 400, "{temporal} temporal chunks");
+}
+
+/// Logs `steps` steps of `rays` rays each (and nothing else that varies): 24 bytes a ray (two points, a colour).
+fn log_rays_run(recorder: &mut Recorder, steps: u64, rays: usize) {
+    for step in 0..steps {
+        let rays: Vec<Ray> = (0..rays)
+            .map(|i| Ray {
+                from: [0.0, 0.0],
+                to: [i as f64, step as f64],
+                kind: RayKind::Updated,
+            })
+            .collect();
+        let frame = StepFrame {
+            step,
+            time: 0.1 * step as f64,
+            true_pose: None,
+            est_pose: [0.0; 3],
+            est_pose_cov: [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.001]],
+            landmarks: &[],
+            rays: &rays,
+            position_error: None,
+            heading_error: None,
+            pose_nees: None,
+            pose_nees_bounds: None,
+            nis: None,
+            nis_bounds: None,
+            covariance: None,
+            events: &[],
+        };
+        recorder.log_step(&frame).expect("log step");
+    }
+}
+
+/// Columns are also sent when [`FLUSH_BYTES`] of values are buffered, long before [`FLUSH_STEPS`] steps: a run
+/// with large steps keeps a bounded buffer, and its file still holds what a live recording streams.
+#[test]
+fn columns_are_sent_when_their_bytes_reach_the_bound() {
+    const RAYS: usize = 2000;
+    // 24 bytes a ray: the bound is reached after ~FLUSH_BYTES / (24 RAYS) steps (87), far below FLUSH_STEPS;
+    // two and a half times that sends the rays' columns three times.
+    let steps = (5 * FLUSH_BYTES / (2 * 24 * RAYS)) as u64;
+    assert!(steps < FLUSH_STEPS as u64 / 4);
+    let (mut live, live_storage) = Recorder::memory("ekfslam_test").expect("memory");
+    log_rays_run(&mut live, steps, RAYS);
+    let live_rows = canonical_rows(&memory_chunks(live, &live_storage));
+
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("rays.rrd");
+    let mut file = Recorder::open("ekfslam_test", "rays", &Sink::Save(path.clone())).expect("open");
+    log_rays_run(&mut file, steps, RAYS);
+    file.finish().expect("finish");
+    let file_chunks = recording_chunks(&decode_file(&path));
+    let rays: Vec<&Chunk> = at(&file_chunks, paths::RAYS)
+        .into_iter()
+        .filter(|c| !c.is_static())
+        .collect();
+    assert!(rays.len() >= 2, "sent {} times", rays.len());
+    assert!(rays.len() <= 4, "sent {} times", rays.len());
+    let file_rows = canonical_rows(&file_chunks);
+    let first_difference = live_rows.iter().zip(&file_rows).find(|(a, b)| a != b);
+    assert_eq!(first_difference, None);
+    assert_eq!(live_rows.len(), file_rows.len());
 }
 
 #[test]

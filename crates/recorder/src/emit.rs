@@ -13,6 +13,7 @@
 use std::collections::BTreeMap;
 use std::time::Duration;
 
+use rerun::components::Radius;
 use rerun::datatypes::{Angle, RotationAxisAngle};
 use rerun::{
     Arrows2D, AsComponents, Ellipses2D, LineStrips2D, Points2D, RecordingStream, Scalars,
@@ -44,6 +45,41 @@ impl StepTime {
     pub fn set_on(self, rec: &RecordingStream) {
         rec.set_time_sequence(paths::STEP, self.step);
         rec.set_time(paths::SIM_TIME, self.sim_time);
+    }
+}
+
+/// The style of an entity that has one in every row instead of a static chunk of its own: an entity among
+/// many alike (trajectory segments, covariance ellipses), where a static chunk would cost more than the rows'
+/// few bytes of style (a chunk costs about 0.1 ms, and a static one is written when the file is closed).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RowStyle {
+    pub color: Rgba,
+    /// Line radius, in UI points.
+    pub line_radius: f32,
+    pub draw_order: f32,
+}
+
+impl RowStyle {
+    /// `n` rows of this style for line strips.
+    fn strips(&self, n: usize) -> LineStrips2D {
+        LineStrips2D::update_fields()
+            .with_colors(std::iter::repeat_n(self.color, n))
+            .with_radii(std::iter::repeat_n(
+                Radius::new_ui_points(self.line_radius),
+                n,
+            ))
+            .with_many_draw_order(std::iter::repeat_n(self.draw_order, n))
+    }
+
+    /// `n` rows of this style for ellipses.
+    fn ellipses(&self, n: usize) -> Ellipses2D {
+        Ellipses2D::update_fields()
+            .with_colors(std::iter::repeat_n(self.color, n))
+            .with_line_radii(std::iter::repeat_n(
+                Radius::new_ui_points(self.line_radius),
+                n,
+            ))
+            .with_many_draw_order(std::iter::repeat_n(self.draw_order, n))
     }
 }
 
@@ -240,6 +276,8 @@ pub struct Columns {
     labels: BTreeMap<String, Rows<String>>,
     ellipses: BTreeMap<String, Rows<Placement>>,
     scalars: BTreeMap<String, Rows<f64>>,
+    /// The style of entities that repeat it in every row.
+    row_styles: BTreeMap<String, RowStyle>,
 }
 
 /// Per-step data: logged at once (`Stream`) or buffered (`Columns`).
@@ -293,6 +331,31 @@ impl Emitter {
         }
     }
 
+    /// One row of line strips with their style in the row.
+    pub fn styled_strips(
+        &mut self,
+        rec: &RecordingStream,
+        path: &str,
+        t: StepTime,
+        row: Vec<Vec<[f32; 2]>>,
+        style: RowStyle,
+    ) -> Result<(), RecorderError> {
+        match self {
+            Self::Stream => {
+                let row_style = style.strips(1);
+                Ok(rec.log(
+                    path,
+                    &[&strips(&row, None) as &dyn AsComponents, &row_style],
+                )?)
+            }
+            Self::Columns(c) => {
+                c.note_style(path, style);
+                c.bytes += with_rows(&mut c.strips, path, |r| r.push_many(t, row)) + 12;
+                Ok(())
+            }
+        }
+    }
+
     pub fn positions(
         &mut self,
         rec: &RecordingStream,
@@ -327,23 +390,29 @@ impl Emitter {
         }
     }
 
-    /// One row of placed ellipses: one, or none to hide the last one.
+    /// One row of placed ellipses (one, or none to hide the last one) with their style in the row.
     pub fn ellipses(
         &mut self,
         rec: &RecordingStream,
         path: &str,
         t: StepTime,
         placements: &[Placement],
+        style: RowStyle,
     ) -> Result<(), RecorderError> {
         match self {
             Self::Stream => {
                 let (transform, ellipse) = placed_ellipse(placements);
-                Ok(rec.log(path, &[&transform as &dyn AsComponents, &ellipse])?)
+                let row_style = style.ellipses(1);
+                Ok(rec.log(
+                    path,
+                    &[&transform as &dyn AsComponents, &ellipse, &row_style],
+                )?)
             }
             Self::Columns(c) => {
+                c.note_style(path, style);
                 c.bytes += with_rows(&mut c.ellipses, path, |r| {
                     r.push_many(t, placements.iter().copied())
-                });
+                }) + 12;
                 Ok(())
             }
         }
@@ -399,14 +468,35 @@ impl Emitter {
 }
 
 impl Columns {
-    /// Sends the buffered rows of one entity of line strips (with their colours), if any.
+    fn note_style(&mut self, path: &str, style: RowStyle) {
+        if !self.row_styles.contains_key(path) {
+            self.row_styles.insert(path.to_owned(), style);
+        }
+    }
+
+    /// The style columns of `path`'s `n` rows, if it has its style in its rows.
+    fn style_columns<A: ColumnsOf>(
+        &self,
+        path: &str,
+        n: usize,
+        arch: impl FnOnce(&RowStyle, usize) -> A,
+    ) -> Result<Vec<SerializedComponentColumn>, RecorderError> {
+        match self.row_styles.get(path) {
+            Some(style) => arch(style, n).columns_of(None),
+            None => Ok(Vec::new()),
+        }
+    }
+
+    /// Sends the buffered rows of one entity of line strips (with their colours or style), if any.
     fn send_strips(&mut self, rec: &RecordingStream, path: &str) -> Result<(), RecorderError> {
         let Some(rows) = self.strips.remove(path) else {
             return Ok(());
         };
         let colors = self.strip_colors.remove(path);
         let arch = strips(&rows.values, colors.as_ref().map(|c| c.values.as_slice()));
-        rec.send_columns(path, rows.times(), rows.columns(&arch)?)?;
+        let mut columns = rows.columns(&arch)?;
+        columns.extend(self.style_columns(path, rows.steps.len(), RowStyle::strips)?);
+        rec.send_columns(path, rows.times(), columns)?;
         Ok(())
     }
 
@@ -432,6 +522,7 @@ impl Columns {
             let (transform, ellipse) = placed_ellipse(&rows.values);
             let mut columns = rows.columns(&transform)?;
             columns.extend(rows.columns(&ellipse)?);
+            columns.extend(self.style_columns(&path, rows.steps.len(), RowStyle::ellipses)?);
             rec.send_columns(path, rows.times(), columns)?;
         }
         for (path, rows) in std::mem::take(&mut self.scalars) {

@@ -24,7 +24,7 @@ use rerun::{
 };
 
 use crate::blueprint::Contents;
-use crate::emit::{Emitter, Placement, StepTime};
+use crate::emit::{Emitter, Placement, RowStyle, StepTime};
 use crate::geometry::{self, ELLIPSE_SCALE_95, Ellipse};
 use crate::style::{self, Rgba};
 use crate::trajectory::Trajectory;
@@ -42,6 +42,12 @@ const ORDER_TRAJECTORY: f32 = 15.0;
 const ORDER_RAYS: f32 = 18.0;
 const ORDER_COVARIANCE: f32 = 22.0;
 const ORDER_ROBOT: f32 = 40.0;
+/// The style of every covariance ellipse, in each of its rows (see [`RowStyle`]).
+const COVARIANCE_STYLE: RowStyle = RowStyle {
+    color: style::ESTIMATE_COV,
+    line_radius: 1.0,
+    draw_order: ORDER_COVARIANCE,
+};
 /// A landmark ellipse is re-logged when it moved or changed by more than this share of its semi-major axis.
 const REDRAW_TOLERANCE: Real = 0.01;
 /// Frames handed to the worker at once: waking a thread costs several microseconds, about what a step's
@@ -200,28 +206,19 @@ impl StepLogger {
         if let Some(closed) = closed {
             self.emit.send_strips(&self.rec, &closed)?;
         }
-        let path = trajectory.path();
-        style_once(&self.rec, &mut self.styled, path, || {
-            LineStrips2D::update_fields()
-                .with_colors([color])
-                .with_radii([Radius::new_ui_points(1.0)])
-                .with_draw_order(ORDER_TRAJECTORY)
-                .as_serialized_batches()
-        })?;
+        let style = RowStyle {
+            color,
+            line_radius: 1.0,
+            draw_order: ORDER_TRAJECTORY,
+        };
         let points = trajectory.points().to_vec();
-        self.emit.strips(&self.rec, path, t, vec![points], None)
+        self.emit
+            .styled_strips(&self.rec, trajectory.path(), t, vec![points], style)
     }
 
     /// The 95 % ellipse of the estimated position, drawn like the landmarks' (an `Ellipses2D` placed and
     /// turned by its `Transform3D`: 28 bytes a step instead of a 49-point polyline's 392).
     fn log_pose_ellipse(&mut self, t: StepTime, frame: &StepFrame) -> Result<(), RecorderError> {
-        self.style_once(paths::ROBOT_EST_COV, || {
-            Ellipses2D::update_fields()
-                .with_colors([style::ESTIMATE_COV])
-                .with_line_radii([Radius::new_ui_points(1.0)])
-                .with_draw_order(ORDER_COVARIANCE)
-                .as_serialized_batches()
-        })?;
         let [x, y, _] = frame.est_pose;
         let c = frame.est_pose_cov;
         let placement = geometry::covariance_ellipse(
@@ -231,13 +228,18 @@ impl StepLogger {
         )
         .map(placement);
         // An invalid covariance logs an empty batch, so the previous ellipse does not linger.
-        self.emit
-            .ellipses(&self.rec, paths::ROBOT_EST_COV, t, placement.as_slice())
+        self.emit.ellipses(
+            &self.rec,
+            paths::ROBOT_EST_COV,
+            t,
+            placement.as_slice(),
+            COVARIANCE_STYLE,
+        )
     }
 
     /// Landmark means as labelled points, every step (the labels only when the set of ids changed); their 95 %
     /// ellipses as one `Ellipses2D` per landmark, placed and rotated by a `Transform3D` (about 40 bytes instead
-    /// of a polyline's 400), with the style logged once as static data and the shape re-logged only when it
+    /// of a polyline's 400), with its style in each row and the shape re-logged only when it
     /// moved by more than [`REDRAW_TOLERANCE`] of its size: converged landmarks then cost nothing, which
     /// matters for thousands of steps with a hundred of them.
     fn log_landmarks(&mut self, t: StepTime, frame: &StepFrame) -> Result<(), RecorderError> {
@@ -276,15 +278,8 @@ impl StepLogger {
                 continue;
             }
             let path = paths::landmark_cov(landmark.id);
-            self.style_once(&path, || {
-                Ellipses2D::update_fields()
-                    .with_colors([style::ESTIMATE_COV])
-                    .with_line_radii([Radius::new_ui_points(1.0)])
-                    .with_draw_order(ORDER_COVARIANCE)
-                    .as_serialized_batches()
-            })?;
             self.emit
-                .ellipses(&self.rec, &path, t, &[placement(ellipse)])?;
+                .ellipses(&self.rec, &path, t, &[placement(ellipse)], COVARIANCE_STYLE)?;
             drawn.insert(landmark.id, ellipse);
         }
         // What is left was drawn before but is not in this frame (or has no valid covariance now).

@@ -385,17 +385,23 @@ fn landmark_ellipses_are_relogged_when_changed_and_cleared_when_gone() {
     };
     assert_eq!(cleared(2), [1]);
     assert!(cleared(1).is_empty());
-    // The ellipse style is static, logged once per landmark.
-    let style: Vec<&Chunk> = at(&chunks, &paths::landmark_cov(1))
-        .into_iter()
-        .filter(|c| c.is_static())
-        .collect();
-    assert_eq!(style.len(), 1);
+    // The ellipse style is in each of its rows, not in a static chunk per landmark (a chunk costs more than
+    // the rows' few bytes of style).
     assert!(
-        style[0]
-            .components()
-            .get_array(Ellipses2D::descriptor_colors().component)
-            .is_some()
+        at(&chunks, &paths::landmark_cov(1))
+            .iter()
+            .all(|c| !c.is_static())
+    );
+    let colored = rows::<rerun::components::Color>(
+        &chunks,
+        &paths::landmark_cov(1),
+        Ellipses2D::descriptor_colors().component,
+    );
+    let expected = rerun::components::Color::from(ekfslam_recorder::style::ESTIMATE_COV);
+    assert_eq!(
+        colored,
+        [(0, vec![expected]), (2, vec![expected])],
+        "the style with every drawn row"
     );
     // Without truth, nothing is logged for it.
     assert!(at(&chunks, paths::ROBOT_TRUE).is_empty());

@@ -95,7 +95,7 @@ impl Recorder {
             }
             Sink::Save(path) => {
                 let partial = sink::partial_path(path)?;
-                let rec = builder.save(&partial)?;
+                let rec = builder.batcher_config(file_batching()).save(&partial)?;
                 (
                     rec,
                     Some(PendingFile {
@@ -592,6 +592,17 @@ impl Drop for Recorder {
             // Nothing to report to from a destructor; a leftover `.partial` file is harmless and named as such.
             let _ = std::fs::remove_file(&file.partial);
         }
+    }
+}
+
+/// Rows logged one at a time (static styles, correlation images, events) are sent on by Rerun's batcher every
+/// `flush_tick`; its default (200 ms) holds a short run's rows until the file is closed, where encoding them
+/// then adds to the wait. A tick of 20 ms lets the encoder work on them while the run goes on, for a few more
+/// chunks (a correlation image every few steps makes about one chunk per tick).
+fn file_batching() -> rerun::log::ChunkBatcherConfig {
+    rerun::log::ChunkBatcherConfig {
+        flush_tick: std::time::Duration::from_millis(20),
+        ..rerun::log::ChunkBatcherConfig::DEFAULT
     }
 }
 

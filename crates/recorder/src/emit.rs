@@ -3,7 +3,7 @@
 //! A `log` call costs several microseconds whatever it carries (serialising a dozen tiny Arrow arrays, a row
 //! for the batcher), and a step logs about fifteen entities: for a fast filter that is most of the step. A file
 //! gains nothing from receiving a step as it happens, so for a file each entity's rows are appended to plain
-//! vectors and sent as one chunk per entity every [`FLUSH_STEPS`] steps with `send_columns` (one serialisation
+//! vectors and sent as one chunk per entity every [`FLUSH_STEPS`] steps or [`FLUSH_BYTES`] with `send_columns` (one serialisation
 //! per column). A live viewer keeps getting each step at once.
 //!
 //! Both paths build their archetypes with the same functions below (one row, or all buffered rows), so the two
@@ -434,7 +434,7 @@ impl Emitter {
         }
     }
 
-    /// Marks the end of a step; sends the columns every [`FLUSH_STEPS`] steps.
+    /// Marks the end of a step; sends the columns every [`FLUSH_STEPS`] steps or [`FLUSH_BYTES`].
     pub fn end_step(&mut self, rec: &RecordingStream) -> Result<(), RecorderError> {
         if let Self::Columns(c) = self {
             c.steps += 1;

@@ -3,8 +3,8 @@
 //! A `log` call costs several microseconds whatever it carries (serialising a dozen tiny Arrow arrays, a row
 //! for the batcher), and a step logs about fifteen entities: for a fast filter that is most of the step. A file
 //! gains nothing from receiving a step as it happens, so for a file each entity's rows are appended to plain
-//! vectors and sent as one chunk per entity every [`FLUSH_STEPS`] steps or [`FLUSH_BYTES`] with `send_columns` (one serialisation
-//! per column). A live viewer keeps getting each step at once.
+//! vectors and sent as one chunk per entity every [`FLUSH_STEPS`] steps or [`FLUSH_BYTES`] with `send_columns`
+//! (one serialisation per column). A live viewer keeps getting each step at once.
 //!
 //! Both paths build their archetypes with the same functions below (one row, or all buffered rows), so the two
 //! recordings hold the same components with the same values on the same timelines; `tests/recording.rs`

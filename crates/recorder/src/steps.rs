@@ -53,7 +53,12 @@ const REDRAW_TOLERANCE: Real = 0.01;
 /// Frames handed to the worker at once: waking a thread costs several microseconds, about what a step's
 /// logging costs, so frames go in batches.
 const BATCH_FRAMES: usize = 64;
-/// Batches queued for the worker before `log_step` waits for it: bounds the memory a slow disk can take.
+/// Bytes of frames (mostly covariance matrices, on the steps that draw the correlation image) that make a batch
+/// be handed over before it has [`BATCH_FRAMES`] frames, and wait until the worker has logged it: a large map's
+/// covariance (8 MB at 500 landmarks) is then never queued many times over.
+const BATCH_BYTES: usize = 4 << 20;
+/// Batches queued for the worker before `log_step` waits for it: with [`BATCH_BYTES`], bounds the memory frames
+/// waiting for a slow worker take (16 × 4 MiB at most).
 const QUEUED_BATCHES: usize = 16;
 
 /// The state of a run's steps in the recording.
@@ -460,6 +465,18 @@ impl OwnedStep {
         }
     }
 
+    /// About the bytes this frame holds.
+    fn bytes(&self) -> usize {
+        std::mem::size_of::<Self>()
+            + std::mem::size_of_val(self.landmarks.as_slice())
+            + std::mem::size_of_val(self.rays.as_slice())
+            + self
+                .covariance
+                .as_ref()
+                .map_or(0, |c| std::mem::size_of_val(c.as_slice()))
+            + self.events.iter().map(|e| e.text.len()).sum::<usize>()
+    }
+
     fn frame(&self) -> StepFrame<'_> {
         StepFrame {
             step: self.step,
@@ -495,6 +512,8 @@ pub enum Steps {
     Worker {
         /// Frames not yet handed over.
         batch: Vec<OwnedStep>,
+        /// About the bytes `batch` holds.
+        batch_bytes: usize,
         /// `None` once the worker was stopped.
         jobs: Option<SyncSender<Job>>,
         handle: Option<JoinHandle<Result<(), RecorderError>>>,
@@ -514,6 +533,7 @@ impl Steps {
             .map_err(|source| RecorderError::Worker(source.to_string()))?;
         Ok(Self::Worker {
             batch: Vec::with_capacity(BATCH_FRAMES),
+            batch_bytes: 0,
             jobs: Some(jobs),
             handle: Some(handle),
         })
@@ -536,8 +556,16 @@ impl Steps {
         let t = checked_time(frame)?;
         match self {
             Self::Inline(logger) => logger.log(t, frame, extra),
-            Self::Worker { batch, .. } => {
-                batch.push(OwnedStep::new(t, frame, extra));
+            Self::Worker {
+                batch, batch_bytes, ..
+            } => {
+                let step = OwnedStep::new(t, frame, extra);
+                *batch_bytes += step.bytes();
+                batch.push(step);
+                if *batch_bytes >= BATCH_BYTES {
+                    self.hand_over()?;
+                    return self.wait_for_worker();
+                }
                 if batch.len() < BATCH_FRAMES {
                     return Ok(());
                 }
@@ -548,14 +576,29 @@ impl Steps {
 
     /// Sends the frames not yet handed over.
     fn hand_over(&mut self) -> Result<(), RecorderError> {
-        let Self::Worker { batch, .. } = self else {
+        let Self::Worker {
+            batch, batch_bytes, ..
+        } = self
+        else {
             return Ok(());
         };
         if batch.is_empty() {
             return Ok(());
         }
+        *batch_bytes = 0;
         let frames = std::mem::replace(batch, Vec::with_capacity(BATCH_FRAMES));
         self.send(Job::Steps(frames))
+    }
+
+    /// Waits until the worker has logged every frame handed over.
+    fn wait_for_worker(&mut self) -> Result<(), RecorderError> {
+        let (reply, answer) = std::sync::mpsc::sync_channel(1);
+        self.send(Job::Contents(reply))?;
+        match answer.recv() {
+            Ok(_) => Ok(()),
+            // The worker stopped on an error before it got there: that error is the answer.
+            Err(_) => self.stop(),
+        }
     }
 
     fn send(&mut self, job: Job) -> Result<(), RecorderError> {
@@ -589,7 +632,7 @@ impl Steps {
                 self.send(Job::Contents(reply))?;
                 match answer.recv() {
                     Ok(contents) => Ok(contents),
-                    // The worker stopped on an error before it got there.
+                    // The worker stopped on an error before it got there: that error is the answer.
                     Err(_) => self.stop().map(|()| Contents::default()),
                 }
             }

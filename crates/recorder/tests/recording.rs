@@ -856,6 +856,46 @@ fn columns_are_sent_when_their_bytes_reach_the_bound() {
     assert_eq!(live_rows.len(), file_rows.len());
 }
 
+/// Frames whose covariance alone is over 4 MiB (a 730-state map) are handed to the recorder's thread one
+/// at a time, waiting for it (their memory is not queued many times over); every one is in the file.
+#[test]
+fn frames_with_a_large_covariance_are_all_recorded() {
+    let n = 730;
+    let cov = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.01 });
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("large.rrd");
+    let mut file = Recorder::open("ekfslam_test", "large", &Sink::Save(path.clone())).expect("open");
+    for step in 0..5 {
+        let frame = StepFrame {
+            step,
+            time: step as f64,
+            true_pose: None,
+            est_pose: [0.0; 3],
+            est_pose_cov: [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.001]],
+            landmarks: &[],
+            rays: &[],
+            position_error: None,
+            heading_error: None,
+            pose_nees: None,
+            pose_nees_bounds: None,
+            nis: None,
+            nis_bounds: None,
+            covariance: Some(&cov),
+            events: &[],
+        };
+        file.log_step(&frame).expect("log step");
+    }
+    file.finish().expect("finish");
+    let chunks = recording_chunks(&decode_file(&path));
+    let step = TimelineName::from(paths::STEP);
+    let mut images: Vec<i64> = at(&chunks, paths::CORRELATION)
+        .iter()
+        .flat_map(|c| c.timelines().get(&step).expect("on step").times_raw().to_vec())
+        .collect();
+    images.sort_unstable();
+    assert_eq!(images, [0, 1, 2, 3, 4]);
+}
+
 #[test]
 fn labels_are_logged_when_the_set_of_landmarks_changes() {
     let (mut recorder, storage) = Recorder::memory_buffered("ekfslam_test").expect("memory");

@@ -137,8 +137,19 @@ impl Recorder {
         rec.set_log_time_enabled(false);
         rec.set_log_tick_enabled(false);
         let live = emit.is_stream();
+        let steps = match Steps::new(StepLogger::new(rec.clone(), emit)) {
+            Ok(steps) => steps,
+            Err(err) => {
+                // No recorder to drop yet: its partial file is removed here.
+                if let Some(file) = &pending {
+                    rec.disconnect();
+                    let _ = std::fs::remove_file(&file.partial);
+                }
+                return Err(err);
+            }
+        };
         let recorder = Self {
-            steps: Steps::new(StepLogger::new(rec.clone(), emit))?,
+            steps,
             rec,
             pending,
             live,

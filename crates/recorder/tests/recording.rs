@@ -864,7 +864,8 @@ fn frames_with_a_large_covariance_are_all_recorded() {
     let cov = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.01 });
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("large.rrd");
-    let mut file = Recorder::open("ekfslam_test", "large", &Sink::Save(path.clone())).expect("open");
+    let mut file =
+        Recorder::open("ekfslam_test", "large", &Sink::Save(path.clone())).expect("open");
     for step in 0..5 {
         let frame = StepFrame {
             step,
@@ -890,7 +891,13 @@ fn frames_with_a_large_covariance_are_all_recorded() {
     let step = TimelineName::from(paths::STEP);
     let mut images: Vec<i64> = at(&chunks, paths::CORRELATION)
         .iter()
-        .flat_map(|c| c.timelines().get(&step).expect("on step").times_raw().to_vec())
+        .flat_map(|c| {
+            c.timelines()
+                .get(&step)
+                .expect("on step")
+                .times_raw()
+                .to_vec()
+        })
         .collect();
     images.sort_unstable();
     assert_eq!(images, [0, 1, 2, 3, 4]);

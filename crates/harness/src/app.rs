@@ -366,7 +366,8 @@ pub fn run(req: &RunRequest) -> Result<RunOutcome, AppError> {
         warnings: cfg.warnings.clone(),
         version: VERSION,
     };
-    // A file recording is written at `finish` (buffered columns): its cost belongs to the recording time.
+    // A file recording is completed at `finish` (the recorder's thread sends its last columns, the file is
+    // closed): that wait belongs to the recording time.
     let recording = recorder.is_some();
     let mut run_timing = result.timing;
     let (rrd, recording_error) = match recorder {

@@ -51,8 +51,8 @@ const COVARIANCE_STYLE: RowStyle = RowStyle {
 /// A landmark ellipse is re-logged when it moved or changed by more than this share of its semi-major axis.
 const REDRAW_TOLERANCE: Real = 0.01;
 /// Frames handed to the worker at once: waking a thread costs several microseconds, about what a step's
-/// logging costs, so frames go in batches.
-const BATCH_FRAMES: usize = 64;
+/// logging costs, so frames go in batches; small ones, since the last batch is only logged in `finish`.
+const BATCH_FRAMES: usize = 16;
 /// Bytes of frames (mostly covariance matrices, on the steps that draw the correlation image) that make a batch
 /// be handed over before it has [`BATCH_FRAMES`] frames, and wait until the worker has logged it: a large map's
 /// covariance (8 MB at 500 landmarks) is then never queued many times over.

@@ -3,8 +3,8 @@
 //! A `log` call costs several microseconds whatever it carries (serialising a dozen tiny Arrow arrays, a row
 //! for the batcher), and a step logs about fifteen entities: for a fast filter that is most of the step. A file
 //! gains nothing from receiving a step as it happens, so for a file each entity's rows are appended to plain
-//! vectors and sent as one chunk per entity every [`FLUSH_STEPS`] steps with `send_columns` (one serialisation
-//! per column). A live viewer keeps getting each step at once.
+//! vectors and sent as one chunk per entity every [`FLUSH_STEPS`] steps or [`FLUSH_BYTES`] with `send_columns`
+//! (one serialisation per column). A live viewer keeps getting each step at once.
 //!
 //! Both paths build their archetypes with the same functions below (one row, or all buffered rows), so the two
 //! recordings hold the same components with the same values on the same timelines; `tests/recording.rs`
@@ -13,6 +13,7 @@
 use std::collections::BTreeMap;
 use std::time::Duration;
 
+use rerun::components::Radius;
 use rerun::datatypes::{Angle, RotationAxisAngle};
 use rerun::{
     Arrows2D, AsComponents, Ellipses2D, LineStrips2D, Points2D, RecordingStream, Scalars,
@@ -22,8 +23,15 @@ use rerun::{
 use crate::style::Rgba;
 use crate::{RecorderError, paths};
 
-/// Steps buffered before the columns are sent: bounds the memory of a long run (about 2 MB at most).
-pub const FLUSH_STEPS: usize = 512;
+/// Steps buffered before the columns are sent, at most.
+///
+/// Every send makes one chunk per entity, and a chunk costs about 0.1 ms to build, encode and index in the
+/// file's footer whatever it holds (a run of 1000 steps has about 100 entities): so columns are sent rarely,
+/// when this many steps or [`FLUSH_BYTES`] of values were buffered, and at the end.
+pub const FLUSH_STEPS: usize = 4096;
+/// Bytes of buffered values (about what the columns will hold) that make the columns be sent: bounds the
+/// memory of a long run.
+pub const FLUSH_BYTES: usize = 4 << 20;
 
 /// A step's place on both timelines.
 #[derive(Clone, Copy, Debug)]
@@ -37,6 +45,41 @@ impl StepTime {
     pub fn set_on(self, rec: &RecordingStream) {
         rec.set_time_sequence(paths::STEP, self.step);
         rec.set_time(paths::SIM_TIME, self.sim_time);
+    }
+}
+
+/// The style of an entity that has one in every row instead of a static chunk of its own: an entity among
+/// many alike (trajectory segments, covariance ellipses), where a static chunk would cost more than the rows'
+/// few bytes of style (a chunk costs about 0.1 ms, and a static one is written when the file is closed).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RowStyle {
+    pub color: Rgba,
+    /// Line radius, in UI points.
+    pub line_radius: f32,
+    pub draw_order: f32,
+}
+
+impl RowStyle {
+    /// `n` rows of this style for line strips.
+    fn strips(&self, n: usize) -> LineStrips2D {
+        LineStrips2D::update_fields()
+            .with_colors(std::iter::repeat_n(self.color, n))
+            .with_radii(std::iter::repeat_n(
+                Radius::new_ui_points(self.line_radius),
+                n,
+            ))
+            .with_many_draw_order(std::iter::repeat_n(self.draw_order, n))
+    }
+
+    /// `n` rows of this style for ellipses.
+    fn ellipses(&self, n: usize) -> Ellipses2D {
+        Ellipses2D::update_fields()
+            .with_colors(std::iter::repeat_n(self.color, n))
+            .with_line_radii(std::iter::repeat_n(
+                Radius::new_ui_points(self.line_radius),
+                n,
+            ))
+            .with_many_draw_order(std::iter::repeat_n(self.draw_order, n))
     }
 }
 
@@ -88,6 +131,32 @@ pub struct Placement {
     pub half_size: [f32; 2],
 }
 
+/// The size of a buffered value, for [`FLUSH_BYTES`].
+trait Weight {
+    fn bytes(&self) -> usize {
+        std::mem::size_of_val(self)
+    }
+}
+
+impl Weight for RobotRow {}
+impl Weight for Rgba {}
+impl Weight for [f32; 2] {}
+impl Weight for Placement {}
+impl Weight for f64 {}
+impl Weight for Vec<[f32; 2]> {
+    fn bytes(&self) -> usize {
+        std::mem::size_of_val(self.as_slice()) + 4
+    }
+}
+impl Weight for String {
+    fn bytes(&self) -> usize {
+        self.len() + 4
+    }
+}
+
+/// Bytes of a row's two times.
+const TIMES_BYTES: usize = 16;
+
 /// The rows of one entity so far, on both timelines.
 #[derive(Debug)]
 struct Rows<T> {
@@ -109,28 +178,39 @@ impl<T> Default for Rows<T> {
     }
 }
 
-impl<T> Rows<T> {
-    fn time(&mut self, t: StepTime) {
+impl<T: Weight> Rows<T> {
+    /// Appends a row's times; returns their size.
+    fn time(&mut self, t: StepTime) -> usize {
         self.steps.push(t.step);
         // `Duration` holds at most u64 nanoseconds; Rerun's timeline is i64 (292 years).
         self.nanos
             .push(i64::try_from(t.sim_time.as_nanos()).unwrap_or(i64::MAX));
+        TIMES_BYTES
     }
 
-    fn push_one(&mut self, t: StepTime, value: T) {
-        self.time(t);
+    /// Appends a row of one value; returns the bytes buffered.
+    fn push_one(&mut self, t: StepTime, value: T) -> usize {
+        let bytes = self.time(t) + value.bytes();
         self.values.push(value);
+        bytes
     }
 
-    fn push_many(&mut self, t: StepTime, values: impl IntoIterator<Item = T>) {
-        self.time(t);
+    /// Appends a row of any number of values; returns the bytes buffered.
+    fn push_many(&mut self, t: StepTime, values: impl IntoIterator<Item = T>) -> usize {
+        let mut bytes = self.time(t) + 8;
         let before = self.values.len();
-        self.values.extend(values);
+        for value in values {
+            bytes += value.bytes();
+            self.values.push(value);
+        }
         self.lengths
             .get_or_insert_with(Vec::new)
             .push(self.values.len() - before);
+        bytes
     }
+}
 
+impl<T> Rows<T> {
     fn times(&self) -> [TimeColumn; 2] {
         [
             TimeColumn::new_sequence(paths::STEP, self.steps.iter().copied()),
@@ -186,6 +266,8 @@ type RobotRow = ([f32; 2], [f32; 2]);
 #[derive(Debug, Default)]
 pub struct Columns {
     steps: usize,
+    /// About the bytes the buffered rows will take in the columns.
+    bytes: usize,
     robots: BTreeMap<String, Rows<RobotRow>>,
     strips: BTreeMap<String, Rows<Vec<[f32; 2]>>>,
     /// Colours of the strips of entities that have them (rays), one per strip.
@@ -194,6 +276,8 @@ pub struct Columns {
     labels: BTreeMap<String, Rows<String>>,
     ellipses: BTreeMap<String, Rows<Placement>>,
     scalars: BTreeMap<String, Rows<f64>>,
+    /// The style of entities that repeat it in every row.
+    row_styles: BTreeMap<String, RowStyle>,
 }
 
 /// Per-step data: logged at once (`Stream`) or buffered (`Columns`).
@@ -218,7 +302,7 @@ impl Emitter {
                 Ok(rec.log(path, &[&circle as &dyn AsComponents, &arrow])?)
             }
             Self::Columns(c) => {
-                with_rows(&mut c.robots, path, |r| r.push_one(t, (center, vector)));
+                c.bytes += with_rows(&mut c.robots, path, |r| r.push_one(t, (center, vector)));
                 Ok(())
             }
         }
@@ -236,12 +320,37 @@ impl Emitter {
         match self {
             Self::Stream => Ok(rec.log(path, &strips(&row, colors))?),
             Self::Columns(c) => {
-                with_rows(&mut c.strips, path, |r| r.push_many(t, row));
+                c.bytes += with_rows(&mut c.strips, path, |r| r.push_many(t, row));
                 if let Some(colors) = colors {
-                    with_rows(&mut c.strip_colors, path, |r| {
+                    c.bytes += with_rows(&mut c.strip_colors, path, |r| {
                         r.push_many(t, colors.iter().copied())
                     });
                 }
+                Ok(())
+            }
+        }
+    }
+
+    /// One row of line strips with their style in the row.
+    pub fn styled_strips(
+        &mut self,
+        rec: &RecordingStream,
+        path: &str,
+        t: StepTime,
+        row: Vec<Vec<[f32; 2]>>,
+        style: RowStyle,
+    ) -> Result<(), RecorderError> {
+        match self {
+            Self::Stream => {
+                let row_style = style.strips(1);
+                Ok(rec.log(
+                    path,
+                    &[&strips(&row, None) as &dyn AsComponents, &row_style],
+                )?)
+            }
+            Self::Columns(c) => {
+                c.note_style(path, style);
+                c.bytes += with_rows(&mut c.strips, path, |r| r.push_many(t, row)) + 12;
                 Ok(())
             }
         }
@@ -257,7 +366,7 @@ impl Emitter {
         match self {
             Self::Stream => Ok(rec.log(path, &positions(row))?),
             Self::Columns(c) => {
-                with_rows(&mut c.positions, path, |r| {
+                c.bytes += with_rows(&mut c.positions, path, |r| {
                     r.push_many(t, row.iter().copied())
                 });
                 Ok(())
@@ -275,26 +384,35 @@ impl Emitter {
         match self {
             Self::Stream => Ok(rec.log(path, &labels(row))?),
             Self::Columns(c) => {
-                with_rows(&mut c.labels, path, |r| r.push_many(t, row.iter().cloned()));
+                c.bytes += with_rows(&mut c.labels, path, |r| r.push_many(t, row.iter().cloned()));
                 Ok(())
             }
         }
     }
 
-    pub fn ellipse(
+    /// One row of placed ellipses (one, or none to hide the last one) with their style in the row.
+    pub fn ellipses(
         &mut self,
         rec: &RecordingStream,
         path: &str,
         t: StepTime,
-        placement: Placement,
+        placements: &[Placement],
+        style: RowStyle,
     ) -> Result<(), RecorderError> {
         match self {
             Self::Stream => {
-                let (transform, ellipse) = placed_ellipse(&[placement]);
-                Ok(rec.log(path, &[&transform as &dyn AsComponents, &ellipse])?)
+                let (transform, ellipse) = placed_ellipse(placements);
+                let row_style = style.ellipses(1);
+                Ok(rec.log(
+                    path,
+                    &[&transform as &dyn AsComponents, &ellipse, &row_style],
+                )?)
             }
             Self::Columns(c) => {
-                with_rows(&mut c.ellipses, path, |r| r.push_one(t, placement));
+                c.note_style(path, style);
+                c.bytes += with_rows(&mut c.ellipses, path, |r| {
+                    r.push_many(t, placements.iter().copied())
+                }) + 12;
                 Ok(())
             }
         }
@@ -310,17 +428,17 @@ impl Emitter {
         match self {
             Self::Stream => Ok(rec.log(path, &Scalars::new([value]))?),
             Self::Columns(c) => {
-                with_rows(&mut c.scalars, path, |r| r.push_one(t, value));
+                c.bytes += with_rows(&mut c.scalars, path, |r| r.push_one(t, value));
                 Ok(())
             }
         }
     }
 
-    /// Marks the end of a step; sends the columns every [`FLUSH_STEPS`] steps.
+    /// Marks the end of a step; sends the columns every [`FLUSH_STEPS`] steps or [`FLUSH_BYTES`].
     pub fn end_step(&mut self, rec: &RecordingStream) -> Result<(), RecorderError> {
         if let Self::Columns(c) = self {
             c.steps += 1;
-            if c.steps >= FLUSH_STEPS {
+            if c.steps >= FLUSH_STEPS || c.bytes >= FLUSH_BYTES {
                 c.flush(rec)?;
             }
         }
@@ -329,6 +447,15 @@ impl Emitter {
 
     pub fn is_stream(&self) -> bool {
         matches!(self, Self::Stream)
+    }
+
+    /// Sends what is buffered of an entity of line strips that will get no more rows (a closed trajectory
+    /// segment): its chunk is then built while the run goes on rather than at the end.
+    pub fn send_strips(&mut self, rec: &RecordingStream, path: &str) -> Result<(), RecorderError> {
+        match self {
+            Self::Stream => Ok(()),
+            Self::Columns(c) => c.send_strips(rec, path),
+        }
     }
 
     /// Sends whatever is buffered.
@@ -341,6 +468,38 @@ impl Emitter {
 }
 
 impl Columns {
+    fn note_style(&mut self, path: &str, style: RowStyle) {
+        if !self.row_styles.contains_key(path) {
+            self.row_styles.insert(path.to_owned(), style);
+        }
+    }
+
+    /// The style columns of `path`'s `n` rows, if it has its style in its rows.
+    fn style_columns<A: ColumnsOf>(
+        &self,
+        path: &str,
+        n: usize,
+        arch: impl FnOnce(&RowStyle, usize) -> A,
+    ) -> Result<Vec<SerializedComponentColumn>, RecorderError> {
+        match self.row_styles.get(path) {
+            Some(style) => arch(style, n).columns_of(None),
+            None => Ok(Vec::new()),
+        }
+    }
+
+    /// Sends the buffered rows of one entity of line strips (with their colours or style), if any.
+    fn send_strips(&mut self, rec: &RecordingStream, path: &str) -> Result<(), RecorderError> {
+        let Some(rows) = self.strips.remove(path) else {
+            return Ok(());
+        };
+        let colors = self.strip_colors.remove(path);
+        let arch = strips(&rows.values, colors.as_ref().map(|c| c.values.as_slice()));
+        let mut columns = rows.columns(&arch)?;
+        columns.extend(self.style_columns(path, rows.steps.len(), RowStyle::strips)?);
+        rec.send_columns(path, rows.times(), columns)?;
+        Ok(())
+    }
+
     fn flush(&mut self, rec: &RecordingStream) -> Result<(), RecorderError> {
         for (path, rows) in std::mem::take(&mut self.robots) {
             let (centers, vectors): (Vec<_>, Vec<_>) = rows.values.iter().copied().unzip();
@@ -349,11 +508,9 @@ impl Columns {
             columns.extend(rows.columns(&arrow)?);
             rec.send_columns(path, rows.times(), columns)?;
         }
-        let mut strip_colors = std::mem::take(&mut self.strip_colors);
-        for (path, rows) in std::mem::take(&mut self.strips) {
-            let colors = strip_colors.remove(&path);
-            let arch = strips(&rows.values, colors.as_ref().map(|c| c.values.as_slice()));
-            rec.send_columns(path, rows.times(), rows.columns(&arch)?)?;
+        let paths: Vec<String> = self.strips.keys().cloned().collect();
+        for path in paths {
+            self.send_strips(rec, &path)?;
         }
         for (path, rows) in std::mem::take(&mut self.positions) {
             rec.send_columns(path, rows.times(), rows.columns(&positions(&rows.values))?)?;
@@ -365,6 +522,7 @@ impl Columns {
             let (transform, ellipse) = placed_ellipse(&rows.values);
             let mut columns = rows.columns(&transform)?;
             columns.extend(rows.columns(&ellipse)?);
+            columns.extend(self.style_columns(&path, rows.steps.len(), RowStyle::ellipses)?);
             rec.send_columns(path, rows.times(), columns)?;
         }
         for (path, rows) in std::mem::take(&mut self.scalars) {
@@ -372,12 +530,17 @@ impl Columns {
             rec.send_columns(path, rows.times(), rows.columns(&arch)?)?;
         }
         self.steps = 0;
+        self.bytes = 0;
         Ok(())
     }
 }
 
 /// Appends to the rows of `path`, allocating its key only the first time (this runs about fifteen times a step).
-fn with_rows<T>(map: &mut BTreeMap<String, Rows<T>>, path: &str, push: impl FnOnce(&mut Rows<T>)) {
+fn with_rows<T>(
+    map: &mut BTreeMap<String, Rows<T>>,
+    path: &str,
+    push: impl FnOnce(&mut Rows<T>) -> usize,
+) -> usize {
     match map.get_mut(path) {
         Some(rows) => push(rows),
         None => push(map.entry(path.to_owned()).or_default()),

@@ -13,10 +13,11 @@ pub mod geometry;
 pub mod paths;
 mod recorder;
 mod sink;
+mod steps;
 pub mod style;
 mod trajectory;
 
-pub use emit::FLUSH_STEPS;
+pub use emit::{FLUSH_BYTES, FLUSH_STEPS};
 pub use error::RecorderError;
 pub use geometry::ELLIPSE_SCALE_95;
 pub use recorder::Recorder;

@@ -4,8 +4,9 @@ use std::collections::BTreeSet;
 use std::path::Path;
 
 use ekfslam_recorder::{
-    CompareMap, CompareSeries, Event, EventLevel, FLUSH_STEPS, LandmarkEstimate, McSeries, Ray,
-    RayKind, Recorder, RecorderError, Shape, Sink, StepConsistency, StepFrame, WorldView, paths,
+    CompareMap, CompareSeries, Event, EventLevel, FLUSH_BYTES, FLUSH_STEPS, LandmarkEstimate,
+    McSeries, Ray, RayKind, Recorder, RecorderError, Shape, Sink, StepConsistency, StepFrame,
+    WorldView, paths,
 };
 use nalgebra::DMatrix;
 use re_log_encoding::DecoderApp;
@@ -384,17 +385,23 @@ fn landmark_ellipses_are_relogged_when_changed_and_cleared_when_gone() {
     };
     assert_eq!(cleared(2), [1]);
     assert!(cleared(1).is_empty());
-    // The ellipse style is static, logged once per landmark.
-    let style: Vec<&Chunk> = at(&chunks, &paths::landmark_cov(1))
-        .into_iter()
-        .filter(|c| c.is_static())
-        .collect();
-    assert_eq!(style.len(), 1);
+    // The ellipse style is in each of its rows, not in a static chunk per landmark (a chunk costs more than
+    // the rows' few bytes of style).
     assert!(
-        style[0]
-            .components()
-            .get_array(Ellipses2D::descriptor_colors().component)
-            .is_some()
+        at(&chunks, &paths::landmark_cov(1))
+            .iter()
+            .all(|c| !c.is_static())
+    );
+    let colored = rows::<rerun::components::Color>(
+        &chunks,
+        &paths::landmark_cov(1),
+        Ellipses2D::descriptor_colors().component,
+    );
+    let expected = rerun::components::Color::from(ekfslam_recorder::style::ESTIMATE_COV);
+    assert_eq!(
+        colored,
+        [(0, vec![expected]), (2, vec![expected])],
+        "the style with every drawn row"
     );
     // Without truth, nothing is logged for it.
     assert!(at(&chunks, paths::ROBOT_TRUE).is_empty());
@@ -596,28 +603,50 @@ fn invalid_time_and_step_are_errors() {
 }
 
 /// The pose ellipse is the 95 % contour: every point d from the estimate has dᵀ Σ⁻¹ d = χ²₂(0.95) = 5.991
-/// (k ≈ 2.4477 standard deviations, not 1.96).
+/// (k ≈ 2.4477 standard deviations, not 1.96). It is an axis-aligned `Ellipses2D` placed and turned by the
+/// entity's `Transform3D`, so the outline is rebuilt from the logged centre, angle and half sizes.
 #[test]
 fn the_pose_ellipse_is_the_95_percent_contour() {
     let (mut recorder, storage) = Recorder::memory("ekfslam_test").expect("memory");
     log_run(&mut recorder);
     let chunks = memory_chunks(recorder, &storage);
-    let strips = rows::<rerun::components::LineStrip2D>(
+    let translations = rows::<rerun::components::Translation3D>(
         &chunks,
         paths::ROBOT_EST_COV,
-        rerun::LineStrips2D::descriptor_strips().component,
+        rerun::Transform3D::descriptor_translation().component,
     );
-    assert_eq!(strips.len(), STEPS as usize, "one ellipse per step");
+    let rotations = rows::<rerun::components::RotationAxisAngle>(
+        &chunks,
+        paths::ROBOT_EST_COV,
+        rerun::Transform3D::descriptor_rotation_axis_angle().component,
+    );
+    let half_sizes = rows::<rerun::components::HalfSize2D>(
+        &chunks,
+        paths::ROBOT_EST_COV,
+        Ellipses2D::descriptor_half_sizes().component,
+    );
+    assert_eq!(half_sizes.len(), STEPS as usize, "one ellipse per step");
     let chi2 = -2.0 * (0.05f64).ln();
-    for (step, batch) in strips {
-        let [x, y, _] = est_pose(step as u64);
-        let points = &batch[0].0;
-        assert!(points.len() >= 16, "a smooth outline");
-        for p in points {
-            let (dx, dy) = (f64::from(p.x()) - x, f64::from(p.y()) - y);
+    for ((step, center), ((_, rotation), (_, half_size))) in
+        translations.iter().zip(rotations.iter().zip(&half_sizes))
+    {
+        let [x, y, _] = est_pose(*step as u64);
+        let (cx, cy) = (f64::from(center[0].0.x()), f64::from(center[0].0.y()));
+        assert!(
+            (cx - x).abs() < 1e-6 && (cy - y).abs() < 1e-6,
+            "centred on the estimate"
+        );
+        assert_eq!(rotation[0].0.axis, [0.0, 0.0, 1.0].into(), "turned about z");
+        let angle = f64::from(rotation[0].0.angle.radians());
+        let (a, b) = (f64::from(half_size[0].0.x()), f64::from(half_size[0].0.y()));
+        for i in 0..32 {
+            let t = std::f64::consts::TAU * f64::from(i) / 32.0;
+            let (u, v) = (a * t.cos(), b * t.sin());
+            let dx = angle.cos() * u - angle.sin() * v;
+            let dy = angle.sin() * u + angle.cos() * v;
             let m = dx * dx / 0.01 + dy * dy / 0.02;
             assert!(
-                (m - chi2).abs() <= 1e-4 * chi2,
+                (m - chi2).abs() <= 1e-5 * chi2,
                 "step {step}: dᵀΣ⁻¹d = {m}, not {chi2}"
             );
         }
@@ -763,6 +792,115 @@ fn a_file_recording_sent_in_columns_holds_what_a_live_one_streams() {
     );
     let temporal = file_chunks.iter().filter(|c| !c.is_static()).count();
     assert!(temporal < 400, "{temporal} temporal chunks");
+}
+
+/// Logs `steps` steps of `rays` rays each (and nothing else that varies): 24 bytes a ray (two points, a colour).
+fn log_rays_run(recorder: &mut Recorder, steps: u64, rays: usize) {
+    for step in 0..steps {
+        let rays: Vec<Ray> = (0..rays)
+            .map(|i| Ray {
+                from: [0.0, 0.0],
+                to: [i as f64, step as f64],
+                kind: RayKind::Updated,
+            })
+            .collect();
+        let frame = StepFrame {
+            step,
+            time: 0.1 * step as f64,
+            true_pose: None,
+            est_pose: [0.0; 3],
+            est_pose_cov: [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.001]],
+            landmarks: &[],
+            rays: &rays,
+            position_error: None,
+            heading_error: None,
+            pose_nees: None,
+            pose_nees_bounds: None,
+            nis: None,
+            nis_bounds: None,
+            covariance: None,
+            events: &[],
+        };
+        recorder.log_step(&frame).expect("log step");
+    }
+}
+
+/// Columns are also sent when [`FLUSH_BYTES`] of values are buffered, long before [`FLUSH_STEPS`] steps: a run
+/// with large steps keeps a bounded buffer, and its file still holds what a live recording streams.
+#[test]
+fn columns_are_sent_when_their_bytes_reach_the_bound() {
+    const RAYS: usize = 2000;
+    // 24 bytes a ray: the bound is reached after ~FLUSH_BYTES / (24 RAYS) steps (87), far below FLUSH_STEPS;
+    // two and a half times that sends the rays' columns three times.
+    let steps = (5 * FLUSH_BYTES / (2 * 24 * RAYS)) as u64;
+    assert!(steps < FLUSH_STEPS as u64 / 4);
+    let (mut live, live_storage) = Recorder::memory("ekfslam_test").expect("memory");
+    log_rays_run(&mut live, steps, RAYS);
+    let live_rows = canonical_rows(&memory_chunks(live, &live_storage));
+
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("rays.rrd");
+    let mut file = Recorder::open("ekfslam_test", "rays", &Sink::Save(path.clone())).expect("open");
+    log_rays_run(&mut file, steps, RAYS);
+    file.finish().expect("finish");
+    let file_chunks = recording_chunks(&decode_file(&path));
+    let rays: Vec<&Chunk> = at(&file_chunks, paths::RAYS)
+        .into_iter()
+        .filter(|c| !c.is_static())
+        .collect();
+    assert!(rays.len() >= 2, "sent {} times", rays.len());
+    assert!(rays.len() <= 4, "sent {} times", rays.len());
+    let file_rows = canonical_rows(&file_chunks);
+    let first_difference = live_rows.iter().zip(&file_rows).find(|(a, b)| a != b);
+    assert_eq!(first_difference, None);
+    assert_eq!(live_rows.len(), file_rows.len());
+}
+
+/// Frames whose covariance alone is over 4 MiB (a 730-state map) are handed to the recorder's thread one
+/// at a time, waiting for it (their memory is not queued many times over); every one is in the file.
+#[test]
+fn frames_with_a_large_covariance_are_all_recorded() {
+    let n = 730;
+    let cov = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 } else { 0.01 });
+    let dir = tempfile::tempdir().expect("tempdir");
+    let path = dir.path().join("large.rrd");
+    let mut file =
+        Recorder::open("ekfslam_test", "large", &Sink::Save(path.clone())).expect("open");
+    for step in 0..5 {
+        let frame = StepFrame {
+            step,
+            time: step as f64,
+            true_pose: None,
+            est_pose: [0.0; 3],
+            est_pose_cov: [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.001]],
+            landmarks: &[],
+            rays: &[],
+            position_error: None,
+            heading_error: None,
+            pose_nees: None,
+            pose_nees_bounds: None,
+            nis: None,
+            nis_bounds: None,
+            covariance: Some(&cov),
+            events: &[],
+        };
+        file.log_step(&frame).expect("log step");
+    }
+    file.finish().expect("finish");
+    let chunks = recording_chunks(&decode_file(&path));
+    let step = TimelineName::from(paths::STEP);
+    let mut images: Vec<i64> = at(&chunks, paths::CORRELATION)
+        .iter()
+        .flat_map(|c| {
+            c.timelines()
+                .get(&step)
+                .expect("on step")
+                .times_raw()
+                .to_vec()
+        })
+        .collect();
+    images.sort_unstable();
+    assert_eq!(images, [0, 1, 2, 3, 4]);
 }
 
 #[test]

@@ -9,7 +9,7 @@ use crate::builtins;
 use crate::lower::{self, LowerError, RunConfig};
 use crate::metrics::Totals;
 use crate::output::{self, OutputError, ResultFiles};
-use crate::runner::{self, RunError, RunOptions, Timing};
+use crate::runner::{self, RunError, RunOptions, RunResult, Timing};
 use crate::scenario::load::Base;
 use crate::scenario::{self, Override, Scenario, ScenarioError, ScenarioText};
 use crate::source::{SourceError, make_source};
@@ -312,7 +312,7 @@ pub fn prepare_outputs(
 pub fn run(req: &RunRequest) -> Result<RunOutcome, AppError> {
     let cfg = load_config(&req.scenario, req.seed, req.steps, &req.sets)?;
     let mut source = make_source(&cfg, cfg.seed).map_err(|e| setup_error(&req.scenario, e))?;
-    let (sink, files) = prepare_outputs(
+    let (sink, mut files) = prepare_outputs(
         &req.scenario,
         &cfg,
         req.sink.as_ref(),
@@ -366,15 +366,43 @@ pub fn run(req: &RunRequest) -> Result<RunOutcome, AppError> {
         warnings: cfg.warnings.clone(),
         version: VERSION,
     };
-    // A file recording is completed at `finish` (the recorder's thread sends its last columns, the file is
-    // closed): that wait belongs to the recording time.
+    // A file recording is completed at `finish` (the recorder's thread sends its last columns, Rerun encodes
+    // them and writes the footer, the file is synced): that wait belongs to the recording time. It runs on a
+    // thread of its own while the other result files are written (each synced too), and is joined before any
+    // error is returned, so the command never ends with the recording half-written.
     let recording = recorder.is_some();
     let mut run_timing = result.timing;
-    let (rrd, recording_error) = match recorder {
-        Some(r) => {
-            let t = std::time::Instant::now();
-            let finished = r.finish();
-            run_timing.recording += t.elapsed();
+    let (written, finished) = std::thread::scope(|scope| {
+        let finishing = recorder.map(|r| {
+            std::thread::Builder::new()
+                .name("ekfslam_finish".into())
+                .spawn_scoped(scope, move || {
+                    let t = std::time::Instant::now();
+                    (r.finish(), t.elapsed())
+                })
+        });
+        let written = match files.as_mut() {
+            Some(f) => write_run_files(f, &cfg, &result, &summary),
+            None => Ok(()),
+        };
+        let finished = finishing.map(|spawned| match spawned {
+            Ok(handle) => handle.join().unwrap_or_else(|_| {
+                let panicked = rec::RecorderError::Worker("the recording thread panicked".into());
+                (Err(panicked), std::time::Duration::ZERO)
+            }),
+            // The recorder went with the closure: dropped, it removed its partial file.
+            Err(e) => (
+                Err(rec::RecorderError::Worker(format!(
+                    "could not start the thread finishing the recording: {e}"
+                ))),
+                std::time::Duration::ZERO,
+            ),
+        });
+        (written, finished)
+    });
+    let (rrd, recording_error) = match finished {
+        Some((finished, took)) => {
+            run_timing.recording += took;
             match finished {
                 Ok(rrd) => (rrd, None),
                 Err(e) => (None, Some(e)),
@@ -382,17 +410,10 @@ pub fn run(req: &RunRequest) -> Result<RunOutcome, AppError> {
         }
         None => (None, None),
     };
+    written?;
     let timing = TimingReport::new(&run_timing, recording, started.elapsed());
     let files = match files {
         Some(mut f) => {
-            f.text("scenario.toml", &cfg.scenario_toml)?;
-            f.csv("steps.csv", &result.metrics.rows)?;
-            f.csv("landmarks.csv", &result.metrics.totals.landmark_report)?;
-            f.text("estimate.tum", &crate::tum::estimate(&result.metrics.rows))?;
-            if let Some(truth) = crate::tum::truth(&result.metrics.rows) {
-                f.text("truth.tum", &truth)?;
-            }
-            f.json("summary.json", &summary)?;
             f.json("timing.json", &timing)?;
             f.into_paths()
         }
@@ -406,6 +427,24 @@ pub fn run(req: &RunRequest) -> Result<RunOutcome, AppError> {
         recording_error,
         notes,
     })
+}
+
+/// A run's result files other than `timing.json` (which waits for the recording to be finished).
+fn write_run_files(
+    f: &mut ResultFiles,
+    cfg: &RunConfig,
+    result: &RunResult,
+    summary: &Summary,
+) -> Result<(), AppError> {
+    f.text("scenario.toml", &cfg.scenario_toml)?;
+    f.csv("steps.csv", &result.metrics.rows)?;
+    f.csv("landmarks.csv", &result.metrics.totals.landmark_report)?;
+    f.text("estimate.tum", &crate::tum::estimate(&result.metrics.rows))?;
+    if let Some(truth) = crate::tum::truth(&result.metrics.rows) {
+        f.text("truth.tum", &truth)?;
+    }
+    f.json("summary.json", summary)?;
+    Ok(())
 }
 
 /// A bar of `steps` steps with the rate and ETA, drawn on stderr only when it is a terminal (indicatif's rule).
@@ -642,6 +681,42 @@ pub fn format_landmarks(s: &Summary) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The recording is finished on a thread of its own while the result files are written: a result file that
+    /// cannot be written fails the run only once that thread is joined, so no `.partial` recording is left
+    /// behind and the `.rrd` beside the results is complete.
+    #[test]
+    fn a_result_file_that_cannot_be_written_fails_the_run_after_the_recording_is_finished() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        std::fs::create_dir_all(out.join("steps.csv").join("in_the_way")).unwrap();
+        let req = RunRequest {
+            scenario: PathBuf::from("square"),
+            seed: None,
+            steps: Some(300),
+            sets: Vec::new(),
+            out: Some(out.clone()),
+            sink: None,
+            no_record: false,
+            progress: false,
+        };
+        let Err(e) = run(&req) else {
+            panic!("steps.csv is a folder: the run must fail");
+        };
+        assert!(matches!(e, AppError::Output(_)), "{e}");
+        assert!(error_message(&e).contains("steps.csv"), "{e}");
+        let left: Vec<String> = std::fs::read_dir(&out)
+            .unwrap()
+            .map(|entry| entry.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(
+            !left.iter().any(|name| name.ends_with(".partial")),
+            "{left:?}"
+        );
+        let rrd = std::fs::metadata(out.join("square.rrd")).expect("the recording was finished");
+        assert!(rrd.len() > 0);
+        assert!(!out.join("timing.json").exists(), "{left:?}");
+    }
 
     /// Issue 14: filter failures printed their cause twice ("filter failed: X: X").
     #[test]

@@ -15,7 +15,7 @@ use crate::keys::{self, compare as k, mc_steps as col};
 use crate::map::{Landmark, MapPlot};
 use crate::mc::{fewer_runs, per_dof_scale};
 use crate::plot::{
-    BOUND, Figure, Line, Panel, Panels, joined, quantile, render, segments, x_range,
+    Figure, Line, Panel, Panels, bound_lines, joined, quantile, render, segments, x_range,
 };
 use crate::run::{add_listed_truth, landmarks_from_csv};
 
@@ -322,22 +322,11 @@ fn statistic_panel(
         (0.0, top)
     };
     let draw = if s.sparse { joined } else { segments };
-    let mut lines = vec![
-        Line {
-            label: format!("{pct} bounds"),
-            segments: draw(step, &lo, range),
-            color: BOUND,
-            width: 1,
-            dashed: false,
-        },
-        Line {
-            label: String::new(),
-            segments: draw(step, &hi, range),
-            color: BOUND,
-            width: 1,
-            dashed: false,
-        },
-    ];
+    let mut lines = Vec::from(bound_lines(
+        format!("{pct} bounds"),
+        draw(step, &lo, range),
+        draw(step, &hi, range),
+    ));
     for (i, (f, mean)) in data.filters.iter().zip(&series).enumerate() {
         lines.push(Line {
             label: f.name.clone(),

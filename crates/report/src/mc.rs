@@ -9,8 +9,8 @@ use crate::html::format_number;
 use crate::input::{Json, ScenarioFile, Table};
 use crate::keys::{self, mc_steps as col};
 use crate::plot::{
-    BOUND, Band, ESTIMATE, Figure, Line, MEDIAN, Panel, Panels, band_segments, quantile, render,
-    segments, x_range,
+    Band, ESTIMATE, Figure, Line, MEDIAN, Panel, Panels, band_segments, bound_lines, quantile,
+    render, segments, x_range,
 };
 
 pub struct McData {
@@ -185,22 +185,11 @@ pub fn figures(mc: &McData) -> Result<(Vec<Figure>, Vec<String>), ReportError> {
             .max(quantile(median.iter().flatten().flatten().copied(), 0.99).unwrap_or(0.0))
             .max(1e-9);
         let range = (0.0, top);
-        let mut lines = vec![
-            Line {
-                label: format!("{pct} bounds"),
-                segments: segments(&step, &lo, range),
-                color: BOUND,
-                width: 1,
-                dashed: false,
-            },
-            Line {
-                label: String::new(),
-                segments: segments(&step, &hi, range),
-                color: BOUND,
-                width: 1,
-                dashed: false,
-            },
-        ];
+        let mut lines = Vec::from(bound_lines(
+            format!("{pct} bounds"),
+            segments(&step, &lo, range),
+            segments(&step, &hi, range),
+        ));
         if let Some(median) = &median {
             lines.push(Line {
                 label: "median of the runs".into(),

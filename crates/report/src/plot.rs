@@ -107,6 +107,23 @@ pub struct Line {
     pub dashed: bool,
 }
 
+/// The lower and upper χ² bounds of a panel as two lines in the bound colour; only the lower one is named, so
+/// the legend shows the pair once.
+pub fn bound_lines(
+    label: String,
+    lower: Vec<Vec<(f64, f64)>>,
+    upper: Vec<Vec<(f64, f64)>>,
+) -> [Line; 2] {
+    let line = |label, segments| Line {
+        label,
+        segments,
+        color: BOUND,
+        width: 1,
+        dashed: false,
+    };
+    [line(label, lower), line(String::new(), upper)]
+}
+
 /// A filled band between two curves, with gaps.
 pub struct Band {
     pub label: String,

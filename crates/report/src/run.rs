@@ -12,8 +12,8 @@ use crate::input::{Json, ScenarioFile, Table, number};
 use crate::keys::{self, steps as col};
 use crate::map::{Landmark, MapPlot};
 use crate::plot::{
-    BOUND, Band, ESTIMATE, Figure, Line, Panel, Panels, TRUTH, band_segments, quantile, render,
-    segments, x_range,
+    Band, ESTIMATE, Figure, Line, Panel, Panels, TRUTH, band_segments, bound_lines, quantile,
+    render, segments, x_range,
 };
 
 /// Confidence of the per-step χ² intervals drawn for a single run (a run's files carry none).
@@ -235,6 +235,11 @@ fn nees_panel(
         .max(1e-9);
     let range = (0.0, top);
     let pct = (CONFIDENCE * 100.0).round();
+    let [lower, upper] = bound_lines(
+        format!("χ² {pct} % interval"),
+        segments(steps, &lo, range),
+        segments(steps, &hi, range),
+    );
     Panel {
         title: title.to_string(),
         y_label: if per_dof {
@@ -245,20 +250,8 @@ fn nees_panel(
         y_range: range,
         bands: Vec::new(),
         lines: vec![
-            Line {
-                label: format!("χ² {pct} % interval"),
-                segments: segments(steps, &lo, range),
-                color: BOUND,
-                width: 1,
-                dashed: false,
-            },
-            Line {
-                label: String::new(),
-                segments: segments(steps, &hi, range),
-                color: BOUND,
-                width: 1,
-                dashed: false,
-            },
+            lower,
+            upper,
             Line {
                 label: "this run".into(),
                 segments: segments(steps, &v, range),

@@ -108,7 +108,7 @@ impl EkfSlam {
         let z: Vec<Measurement> = obs.iter().map(|o| o.z).collect();
         let failed = |source| FilterError::Association { step, source };
         let predictions =
-            StatePredictions::new(&self.mean, &self.cov, &z, |i, h| noises[i].cov_at(h))
+            StatePredictions::new(&self.mean, self.cov.lower(), &z, |i, h| noises[i].cov_at(h))
                 .map_err(failed)?;
         let scan = anon.associator.associate(&predictions).map_err(failed)?;
 
@@ -151,8 +151,11 @@ impl EkfSlam {
         let mut report = self.update_with(&rewritten, Linearisation::Estimate)?;
 
         if !changes.removed.is_empty() {
-            match remove_landmarks(&self.mean, &self.cov, &changes.removed) {
-                Ok((mean, cov)) => (self.mean, self.cov) = (mean, cov),
+            // removing rows and columns keeps the lower triangle below the diagonal (slots stay in order)
+            match remove_landmarks(&self.mean, self.cov.lower(), &changes.removed) {
+                Ok((mean, cov)) => {
+                    (self.mean, self.cov) = (mean, crate::symmetric::SymmetricLower::from_lower(cov))
+                }
                 Err(e) => {
                     // Cannot happen (the manager's slots are the state's); undo the correction all the same.
                     self.restore(kept_mean, kept_cov, report.initialised);
@@ -219,7 +222,7 @@ impl EkfSlam {
     fn restore(
         &mut self,
         mean: crate::DVector<crate::Real>,
-        cov: crate::DMatrix<crate::Real>,
+        cov: crate::symmetric::SymmetricLower,
         added: usize,
     ) {
         self.mean = mean;

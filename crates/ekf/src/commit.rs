@@ -2,6 +2,10 @@
 //! update: `P -= V V^T` in the standard form ([`subtract_gram`]), `P += V V^T - (K B^T + B K^T)` in the Joseph
 //! form ([`add_joseph`]), with thin `V`, `K`, `B` (`n x m`, two columns per observation).
 //!
+//! Only the lower triangle (diagonal included) is computed: the filter keeps `P` by its lower triangle (see
+//! [`crate::symmetric`]), which halves the multiply-adds and the memory traffic. Entries above the diagonal are
+//! unspecified on entry and on exit (the tiles that straddle the diagonal compute some of them anyway).
+//!
 //! Each entry is computed on its own with a fixed sequence of floating-point operations:
 //! - standard: `p_ij <- fma(-v_il, v_jl, p_ij)` for `l = 0, 1, …, m - 1`, one correctly rounded fused
 //!   multiply-add per term (IEEE 754 `fusedMultiplyAdd`);
@@ -9,8 +13,8 @@
 //!   `gram = v_il v_jl + v_i,l+1 v_j,l+1` and `cross = (k_il b_jl + b_il k_jl) + (k_i,l+1 b_j,l+1 + b_i,l+1 k_j,l+1)`,
 //!   products and sums rounded apart (a fused form would not be symmetric in `i, j`).
 //!
-//! Hence the result is exactly symmetric (`(j, i)` sees the same products, and sums of two commute exactly), and
-//! it is the same bit for bit on every path below and every machine: a SIMD lane does to its entry exactly what
+//! Hence `(j, i)` would see exactly the operations of `(i, j)` (products and sums of two commute exactly): the
+//! lower triangle is all of the result. It is the same bit for bit on every path below and every machine: a SIMD lane does to its entry exactly what
 //! the portable loop does, and an FMA is correctly rounded wherever it runs (in software on a CPU without one,
 //! which is slow but still exact).
 //!
@@ -22,7 +26,7 @@
 
 use crate::{DMatrix, Real};
 
-/// `p -= v v^T`, in place; `p` must be `n x n` and symmetric, `v` `n x m`.
+/// `p -= v v^T` on the lower triangle, in place; `p` must be `n x n`, `v` `n x m`.
 pub(crate) fn subtract_gram(p: &mut DMatrix<Real>, v: &DMatrix<Real>) {
     let n = p.nrows();
     assert!(
@@ -52,8 +56,8 @@ pub(crate) fn subtract_gram(p: &mut DMatrix<Real>, v: &DMatrix<Real>) {
     subtract_portable(p, v, n);
 }
 
-/// `p += v v^T - (k b^T + b k^T)`, in place; `p` must be `n x n` and symmetric, `v`, `k`, `b` `n x m` with `m`
-/// even (two columns per observation).
+/// `p += v v^T - (k b^T + b k^T)` on the lower triangle, in place; `p` must be `n x n`, `v`, `k`, `b` `n x m`
+/// with `m` even (two columns per observation).
 pub(crate) fn add_joseph(
     p: &mut DMatrix<Real>,
     v: &DMatrix<Real>,
@@ -130,8 +134,8 @@ impl Joseph<'_> {
     }
 }
 
-/// The portable Joseph path: column by column, a strip of rows at a time, every pair of terms applied to the
-/// strip in order.
+/// The portable Joseph path: column by column from the diagonal down, a strip of rows at a time, every pair of
+/// terms applied to the strip in order.
 fn joseph_portable(p: &mut [Real], t: &Joseph<'_>) {
     let n = t.n;
     let rows = |data: &[Real], l: usize, i0: usize, len: usize| -> std::ops::Range<usize> {
@@ -139,8 +143,8 @@ fn joseph_portable(p: &mut [Real], t: &Joseph<'_>) {
         l * n + i0..l * n + i0 + len
     };
     for (j, column) in p.chunks_exact_mut(n).enumerate() {
-        for (s, strip) in column.chunks_mut(STRIP).enumerate() {
-            let (i0, len) = (s * STRIP, strip.len());
+        for (s, strip) in column[j..].chunks_mut(STRIP).enumerate() {
+            let (i0, len) = (j + s * STRIP, strip.len());
             for l in t.pairs() {
                 let at_j = |data: &[Real], l: usize| data[l * n + j];
                 let (vj0, vj1, kj0, kj1, bj0, bj1) = (
@@ -183,12 +187,13 @@ fn entry(x: Real, v: &[Real], n: usize, i: usize, j: usize) -> Real {
 /// Rows of a strip of the portable path: 2 KiB of a column.
 const STRIP: usize = 256;
 
-/// The portable path: column by column, a strip of rows at a time, every term applied to the strip in order.
+/// The portable path: column by column from the diagonal down, a strip of rows at a time, every term applied to
+/// the strip in order.
 #[inline(always)]
 fn subtract_portable(p: &mut [Real], v: &[Real], n: usize) {
     for (j, column) in p.chunks_exact_mut(n).enumerate() {
-        for (s, strip) in column.chunks_mut(STRIP).enumerate() {
-            let i0 = s * STRIP;
+        for (s, strip) in column[j..].chunks_mut(STRIP).enumerate() {
+            let i0 = j + s * STRIP;
             for v_l in v.chunks_exact(n) {
                 let c = v_l[j];
                 for (pij, vil) in strip.iter_mut().zip(&v_l[i0..]) {
@@ -199,8 +204,8 @@ fn subtract_portable(p: &mut [Real], v: &[Real], n: usize) {
     }
 }
 
-/// Entries of the rows `rows` in the columns `cols`, each set to `f(p_ij, i, j)` (the edges the SIMD tiles do not
-/// cover).
+/// The entries on or below the diagonal of the rows `rows` in the columns `cols`, each set to `f(p_ij, i, j)`
+/// (the edges the SIMD tiles do not cover).
 #[inline(always)]
 fn correct_entries(
     p: &mut [Real],
@@ -210,7 +215,7 @@ fn correct_entries(
     f: impl Fn(Real, usize, usize) -> Real,
 ) {
     for j in cols {
-        for i in rows.clone() {
+        for i in rows.start.max(j)..rows.end {
             p[j * n + i] = f(p[j * n + i], i, j);
         }
     }
@@ -239,7 +244,7 @@ mod x86 {
 
                 use super::super::{Joseph, Real, correct_entries, entry};
 
-                /// `p -= v v^T`, tile by tile; the edges one entry at a time.
+                /// `p -= v v^T` on the lower triangle, tile by tile; the edges one entry at a time.
                 ///
                 /// # Safety
                 /// The CPU must have the features this is compiled for; `p` is `n x n` and `v` `n x m`,
@@ -252,7 +257,8 @@ mod x86 {
                     let (row_end, col_end) = (n / ROWS * ROWS, n / $gram_cols * $gram_cols);
                     let (pp, vp) = (p.as_mut_ptr(), v.as_ptr());
                     for j0 in (0..col_end).step_by($gram_cols) {
-                        for i0 in (0..row_end).step_by(ROWS) {
+                        // from the tile that holds the diagonal entry (j0, j0) down
+                        for i0 in (j0 / ROWS * ROWS..row_end).step_by(ROWS) {
                             // SAFETY: rows i0..i0+ROWS <= n and columns j0..j0+cols <= n of P, and the same
                             // rows of the m columns of V: all inside the slices.
                             unsafe {
@@ -290,8 +296,8 @@ mod x86 {
                     correct_entries(p, n, 0..n, col_end..n, f);
                 }
 
-                /// `p += v v^T - (k b^T + b k^T)`, tile by tile, each pair of terms in the reference's order
-                /// `acc + (gram - cross)`; the edges one entry at a time.
+                /// `p += v v^T - (k b^T + b k^T)` on the lower triangle, tile by tile, each pair of terms in the
+                /// reference's order `acc + (gram - cross)`; the edges one entry at a time.
                 ///
                 /// # Safety
                 /// As for [`subtract`], with the terms `n x m`.
@@ -304,7 +310,7 @@ mod x86 {
                     let (pp, vp, kp, bp) =
                         (p.as_mut_ptr(), t.v.as_ptr(), t.k.as_ptr(), t.b.as_ptr());
                     for j0 in (0..col_end).step_by(COLS) {
-                        for i0 in (0..row_end).step_by($lanes) {
+                        for i0 in (j0 / $lanes * $lanes..row_end).step_by($lanes) {
                             // SAFETY: as in `subtract`, with one vector of rows.
                             unsafe {
                                 let at = |q: usize| pp.add((j0 + q) * n + i0);
@@ -406,10 +412,27 @@ mod tests {
         m.iter().map(|x| x.to_bits()).collect()
     }
 
+    /// The entries on and below the diagonal, column by column: what the commit is defined on.
+    fn lower_bits(m: &DMatrix<Real>) -> Vec<u64> {
+        let n = m.nrows();
+        (0..n)
+            .flat_map(|j| (j..n).map(move |i| (i, j)))
+            .map(|ij| m[ij].to_bits())
+            .collect()
+    }
+
+    /// `p` with its strictly upper entries spoiled, so that a path which read them would be caught.
+    fn spoiled_above(p: &DMatrix<Real>) -> DMatrix<Real> {
+        DMatrix::from_fn(p.nrows(), p.ncols(), |i, j| {
+            if i < j { Real::NAN } else { p[(i, j)] }
+        })
+    }
+
     const SIZES: [usize; 14] = [1, 2, 3, 4, 7, 8, 9, 15, 16, 17, 31, 33, 257, 300];
 
-    /// Every path the machine can run gives the reference bit for bit, for sizes around the tile edges and for
-    /// one to eleven terms; the result is exactly symmetric and equals `P - V V^T` to rounding.
+    /// Every path the machine can run gives the reference's lower triangle bit for bit, for sizes around the tile
+    /// edges and for one to eleven terms, without reading above the diagonal; the reference is exactly symmetric
+    /// and equals `P - V V^T` to rounding.
     #[test]
     fn every_path_gives_the_reference_bit_for_bit() {
         type Path = (&'static str, fn(&mut [Real], &[Real], usize));
@@ -438,13 +461,13 @@ mod tests {
                 );
                 assert_eq!(bits(&expected), bits(&expected.transpose()), "n = {n}");
                 for (name, path) in &paths {
-                    let mut got = p.clone();
+                    let mut got = spoiled_above(&p);
                     path(got.as_mut_slice(), v.as_slice(), n);
-                    assert_eq!(bits(&got), bits(&expected), "{name}: n = {n}, m = {m}");
+                    assert_eq!(lower_bits(&got), lower_bits(&expected), "{name}: n = {n}, m = {m}");
                 }
-                let mut dispatched = p.clone();
+                let mut dispatched = spoiled_above(&p);
                 subtract_gram(&mut dispatched, &v);
-                assert_eq!(bits(&dispatched), bits(&expected), "dispatch: n = {n}");
+                assert_eq!(lower_bits(&dispatched), lower_bits(&expected), "dispatch: n = {n}");
             }
         }
     }
@@ -462,8 +485,9 @@ mod tests {
         assert_eq!((1.0 + (2.0 as Real).powi(-29)) - x * x, 0.0);
     }
 
-    /// The Joseph paths the machine can run give the reference bit for bit, for sizes around the tile edges and
-    /// one to five pairs of terms; the result is exactly symmetric and equals `P + V V^T - (K B^T + B K^T)`.
+    /// The Joseph paths the machine can run give the reference's lower triangle bit for bit, for sizes around the
+    /// tile edges and one to five pairs of terms, without reading above the diagonal; the reference is exactly
+    /// symmetric and equals `P + V V^T - (K B^T + B K^T)`.
     #[test]
     fn every_joseph_path_gives_the_reference_bit_for_bit() {
         type Path = (&'static str, fn(&mut [Real], &Joseph<'_>));
@@ -498,13 +522,13 @@ mod tests {
                 );
                 assert_eq!(bits(&expected), bits(&expected.transpose()), "n = {n}");
                 for (name, path) in &paths {
-                    let mut got = p.clone();
+                    let mut got = spoiled_above(&p);
                     path(got.as_mut_slice(), &terms);
-                    assert_eq!(bits(&got), bits(&expected), "{name}: n = {n}, m = {m}");
+                    assert_eq!(lower_bits(&got), lower_bits(&expected), "{name}: n = {n}, m = {m}");
                 }
-                let mut dispatched = p.clone();
+                let mut dispatched = spoiled_above(&p);
                 add_joseph(&mut dispatched, &v, &k, &b);
-                assert_eq!(bits(&dispatched), bits(&expected), "dispatch: n = {n}");
+                assert_eq!(lower_bits(&dispatched), lower_bits(&expected), "dispatch: n = {n}");
             }
         }
     }

@@ -16,10 +16,12 @@
 //! is optimal). The commit then applies all of it in one read+write pass over the covariance: the standard form
 //! as `Sigma -= V V^T` in [`crate::commit`] (one fused multiply-add per term and entry), the Joseph form with each
 //! entry computed as `p_ij + sum_l (v_il v_jl) - sum_r ((k_ir b_jr) + (b_ir k_jr))`. Either way `(i, j)` and
-//! `(j, i)` get the same floating-point operations (products and sums of two commute exactly), so the covariance
-//! stays exactly symmetric without a mirroring pass, and the terms are used as written, not re-factorised.
+//! `(j, i)` would get the same floating-point operations (products and sums of two commute exactly), so the
+//! commit computes the lower triangle only, the half the filter keeps, and the terms are used as written, not
+//! re-factorised.
 
 use crate::commit::{add_joseph, subtract_gram};
+use crate::symmetric::SymmetricLower;
 use crate::{CovarianceUpdate, DMatrix, Matrix2, Matrix2x3, Real};
 
 /// One observation's two rows of the measurement Jacobian `H`: non-zero only in the three pose columns and the
@@ -34,7 +36,7 @@ pub(crate) struct HBlock {
 /// The covariance before this update: the filter's `cov`, extended to `dim` with independent blocks
 /// `extra_variance * I` for landmarks added with a prior in this update (not materialised until the commit).
 pub(crate) struct PriorCov<'a> {
-    pub cov: &'a DMatrix<Real>,
+    pub cov: &'a SymmetricLower,
     pub dim: usize,
     pub extra_variance: Real,
 }
@@ -42,20 +44,21 @@ pub(crate) struct PriorCov<'a> {
 impl PriorCov<'_> {
     /// `Sigma0 H^T`, `dim x 2k`, from the five non-zero columns of each block.
     fn times_ht(&self, blocks: &[HBlock]) -> DMatrix<Real> {
-        let n = self.cov.nrows();
+        let n = self.cov.dim();
         let mut b = DMatrix::zeros(self.dim, 2 * blocks.len());
         for (k, block) in blocks.iter().enumerate() {
             for row in 0..2 {
-                let mut out = b.column_mut(2 * k + row);
+                let at = (2 * k + row) * self.dim;
+                let out = &mut b.as_mut_slice()[at..at + self.dim];
                 for c in 0..3 {
                     let h = block.dz_dpose[(row, c)];
-                    out.rows_mut(0, n).axpy(h, &self.cov.column(c), 1.0);
+                    self.cov.axpy_column(h, c, &mut out[..n]);
                 }
                 for c in 0..2 {
                     let h = block.dz_dlandmark[(row, c)];
                     let col = block.col + c;
                     if col < n {
-                        out.rows_mut(0, n).axpy(h, &self.cov.column(col), 1.0);
+                        self.cov.axpy_column(h, col, &mut out[..n]);
                     } else {
                         out[col] += self.extra_variance * h;
                     }
@@ -68,11 +71,10 @@ impl PriorCov<'_> {
     /// The rows `0..rows` of `Sigma0` (`rows` within the old state, so no prior block is involved), all `dim`
     /// columns.
     fn top_rows(&self, rows: usize) -> DMatrix<Real> {
-        let n = self.cov.nrows();
-        let mut out = DMatrix::zeros(rows, self.dim);
-        out.view_mut((0, 0), (rows, n))
-            .copy_from(&self.cov.rows(0, rows));
-        out
+        let n = self.cov.dim();
+        DMatrix::from_fn(rows, self.dim, |r, j| {
+            if j < n { self.cov.get(r, j) } else { 0.0 }
+        })
     }
 }
 
@@ -184,9 +186,9 @@ impl LowRank {
         self.u.iter().chain(self.c.iter()).all(|v| v.is_finite())
     }
 
-    /// `cov += U C U^T` in one pass; `cov` must be `dim x dim` and symmetric, and stays exactly symmetric:
-    /// `cov -= V V^T` ([`subtract_gram`]) in the standard form, `cov += V V^T - (K B^T + B K^T)`
-    /// ([`add_joseph`]) in the Joseph form.
+    /// `cov += U C U^T` in one pass over the lower triangle of `cov` (`dim x dim`, the storage of a
+    /// [`SymmetricLower`]): `cov -= V V^T` ([`subtract_gram`]) in the standard form,
+    /// `cov += V V^T - (K B^T + B K^T)` ([`add_joseph`]) in the Joseph form.
     pub fn apply(&self, cov: &mut DMatrix<Real>) {
         match self.form {
             CovarianceUpdate::Standard => subtract_gram(cov, &self.gram),
@@ -199,6 +201,13 @@ impl LowRank {
 mod tests {
     use super::*;
     use crate::{Matrix2, Matrix2x3};
+
+    /// `p` after the commit, whole (the commit writes the lower triangle).
+    fn committed(acc: &LowRank, p: &DMatrix<Real>) -> DMatrix<Real> {
+        let mut lower = p.clone();
+        acc.apply(&mut lower);
+        SymmetricLower::from_lower(lower).full().clone()
+    }
 
     /// A deterministic dense SPD matrix.
     fn spd(n: usize) -> DMatrix<Real> {
@@ -233,8 +242,9 @@ mod tests {
         let q = DMatrix::from_diagonal(&crate::DVector::from_column_slice(&[
             0.01, 0.002, 0.03, 0.004,
         ]));
+        let stored = SymmetricLower::from_lower(p.clone());
         let prior = PriorCov {
-            cov: &p,
+            cov: &stored,
             dim: n,
             extra_variance: 0.0,
         };
@@ -251,8 +261,7 @@ mod tests {
         let l = s.clone().cholesky().expect("S is SPD").l();
         let mut joseph = LowRank::new(n, CovarianceUpdate::Joseph);
         joseph.push(&k, &b, &l);
-        let mut got = p.clone();
-        joseph.apply(&mut got);
+        let got = committed(&joseph, &p);
         let i_kh = DMatrix::identity(n, n) - &k * &h;
         let expected = &i_kh * &p * i_kh.transpose() + &k * &q * k.transpose();
         assert!(
@@ -263,13 +272,12 @@ mod tests {
         // the standard form with the wrong gain is not the same thing
         let mut standard = LowRank::new(n, CovarianceUpdate::Standard);
         standard.push(&k, &b, &l);
-        let mut other = p.clone();
-        standard.apply(&mut other);
+        let other = committed(&standard, &p);
         assert!((&other - &expected).amax() > 1e-4 * p.amax());
     }
 
-    /// `apply` adds exactly the correction and leaves an exactly symmetric matrix, in both forms, for sizes
-    /// around the strip height and across strips.
+    /// `apply` adds exactly the correction to the lower triangle, in both forms, for sizes around the strip height
+    /// and across strips.
     #[test]
     fn apply_adds_the_low_rank_term_symmetrically() {
         for form in [CovarianceUpdate::Standard, CovarianceUpdate::Joseph] {
@@ -281,24 +289,19 @@ mod tests {
                 let l = s.clone().cholesky().expect("SPD").l();
                 let k = &b * s.clone().try_inverse().expect("invertible");
                 acc.push(&k, &b, &l);
-                let mut got = p.clone();
-                acc.apply(&mut got);
+                let got = committed(&acc, &p);
                 let expected = &p - &k * &s * k.transpose();
                 assert!(
                     (&got - &expected).amax() < 1e-13 * p.amax(),
                     "{form:?} n = {n}"
                 );
-                assert_eq!(
-                    got,
-                    got.transpose(),
-                    "{form:?} n = {n}: not exactly symmetric"
-                );
             }
         }
     }
 
-    /// The commit gives bit for bit what the plain entry-by-entry pass (terms in order) gives, over several
-    /// pushes and across strips: fused multiply-adds in the standard form, products and sums in the Joseph form.
+    /// The commit gives bit for bit what the plain entry-by-entry pass (terms in order) gives on and below the
+    /// diagonal, over several pushes and across strips: fused multiply-adds in the standard form, products and
+    /// sums in the Joseph form. The plain pass's result is exactly symmetric, so the lower triangle is all of it.
     #[test]
     fn apply_is_bit_identical_to_the_plain_pass() {
         for form in [CovarianceUpdate::Standard, CovarianceUpdate::Joseph] {
@@ -317,8 +320,7 @@ mod tests {
                     let k = &b * s.clone().try_inverse().expect("invertible");
                     acc.push(&k, &b, &l);
                 }
-                let mut tiled = p.clone();
-                acc.apply(&mut tiled);
+                let tiled = committed(&acc, &p);
                 let (v, kk, bb) = (&acc.gram, &acc.gains, &acc.cross);
                 let mut plain = p.clone();
                 for j in 0..n {
@@ -351,6 +353,7 @@ mod tests {
                     same,
                     "{form:?} n = {n}: the commit differs from the plain pass"
                 );
+                assert_eq!(plain, plain.transpose(), "{form:?} n = {n}");
             }
         }
     }
@@ -365,6 +368,10 @@ mod tests {
         full[(n, n)] = 50.0;
         full[(n + 1, n + 1)] = 50.0;
         let blocks = [block(n, 0.2), block(3, 0.0)];
+        let (p, full) = (
+            SymmetricLower::from_lower(p),
+            SymmetricLower::from_lower(full),
+        );
         let virtual_prior = PriorCov {
             cov: &p,
             dim: n + 2,
@@ -378,10 +385,10 @@ mod tests {
         let acc = LowRank::new(n + 2, CovarianceUpdate::Standard);
         let a = acc.sigma_ht(&virtual_prior, &blocks);
         let b = acc.sigma_ht(&real_prior, &blocks);
-        assert!((&a - &b).amax() < 1e-14 * full.amax());
+        assert!((&a - &b).amax() < 1e-14 * full.full().amax());
         assert_eq!(
             acc.top_rows(&virtual_prior, 3),
-            full.rows(0, 3).into_owned()
+            full.full().rows(0, 3).into_owned()
         );
     }
 }

@@ -7,6 +7,7 @@ use nalgebra::{Cholesky, Dyn, Matrix2xX, SMatrix};
 use crate::correction::{HBlock, LowRank, PriorCov, h_times};
 use crate::known_id::{self, Innovation};
 use crate::models::{self, MotionPrediction};
+use crate::symmetric::SymmetricLower;
 use crate::{
     Control, DMatrix, DVector, FilterConfig, FilterError, LandmarkInit, Matrix2, Matrix3,
     Measurement, MeasurementNoise, MotionNoise, Observation, Real, UpdateMode, UpdateReport,
@@ -18,7 +19,8 @@ use crate::{
 pub struct EkfSlam {
     config: FilterConfig,
     pub(crate) mean: DVector<Real>,
-    pub(crate) cov: DMatrix<Real>,
+    /// Sigma, kept by its lower triangle: the update and the prediction never touch the other half.
+    pub(crate) cov: SymmetricLower,
     pub(crate) ids: Vec<u64>,
     pub(crate) slots: HashMap<u64, usize>,
     step: u64,
@@ -188,7 +190,7 @@ impl EkfSlam {
             initial_pose.y,
             wrap_angle(initial_pose.z),
         ]);
-        let cov = DMatrix::from_column_slice(3, 3, initial_cov.as_slice());
+        let cov = SymmetricLower::from_lower(DMatrix::from_column_slice(3, 3, initial_cov.as_slice()));
         let anonymous = match config.association {
             crate::Association::KnownIds => None,
             crate::Association::Anonymous(a) => Some(crate::anonymous::Anonymous::new(&a)?),
@@ -286,7 +288,7 @@ impl EkfSlam {
     }
 
     pub fn pose_cov(&self) -> Matrix3<Real> {
-        self.cov.fixed_view::<3, 3>(0, 0).into_owned()
+        self.cov.diagonal_block::<3>(0)
     }
 
     /// Landmark ids in slot order (the order of the state).
@@ -299,7 +301,7 @@ impl EkfSlam {
         let col = 3 + 2 * self.slots.get(&id)?;
         Some((
             self.mean.fixed_rows::<2>(col).into_owned(),
-            self.cov.fixed_view::<2, 2>(col, col).into_owned(),
+            self.cov.diagonal_block::<2>(col),
         ))
     }
 
@@ -317,8 +319,11 @@ impl EkfSlam {
         &self.mean
     }
 
+    /// Sigma, whole. The filter keeps only its lower triangle, so the first call after a change builds it: a copy
+    /// and a mirror, O(N^2), memory for a second matrix while it is kept. What needs only blocks of Sigma reads
+    /// them cheaper through [`Self::pose_cov`] and [`Self::landmark`].
     pub fn cov(&self) -> &DMatrix<Real> {
-        &self.cov
+        self.cov.full()
     }
 
     pub(crate) fn predict_with(
@@ -347,16 +352,15 @@ impl EkfSlam {
 
         let n = self.mean.len();
         self.mean.fixed_rows_mut::<3>(0).copy_from(&predicted.pose);
-        self.cov.fixed_view_mut::<3, 3>(0, 0).copy_from(&sigma_rr);
-        // Sigma_mr <- Sigma_mr G^T, read from the three robot columns (contiguous; Sigma is exactly symmetric, so
-        // row j of them is Sigma_rj), then mirrored into the robot rows: one cache line per column, never a walk
-        // along a row.
-        let (robot, rest) = self.cov.as_mut_slice().split_at_mut(3 * n);
+        let cov = self.cov.lower_mut();
+        cov.fixed_view_mut::<3, 3>(0, 0).copy_from(&sigma_rr);
+        // Sigma_mr <- Sigma_mr G^T, in the three robot columns below the robot block: the lower triangle's part of
+        // the robot rows and columns, contiguous.
+        let robot = &mut cov.as_mut_slice()[..3 * n];
         for j in 3..n {
             let column = g * Vector3::new(robot[j], robot[n + j], robot[2 * n + j]);
             for (c, value) in column.iter().enumerate() {
                 robot[c * n + j] = *value;
-                rest[(j - 3) * n + c] = *value;
             }
         }
         self.step = step;
@@ -497,13 +501,14 @@ impl EkfSlam {
         };
 
         // Commit: nothing below can fail.
+        let cov = self.cov.lower_mut();
         if let Some(variance) = prior_variance {
-            self.cov.resize_mut(dim, dim, 0.0);
+            cov.resize_mut(dim, dim, 0.0);
             for i in n..dim {
-                self.cov[(i, i)] = variance;
+                cov[(i, i)] = variance;
             }
         }
-        correction.apply(&mut self.cov);
+        correction.apply(cov);
         self.updates += 1;
         self.last_change = Some(LastChange {
             update: self.updates,
@@ -550,25 +555,23 @@ impl EkfSlam {
         })
     }
 
-    /// Grows the state by landmarks initialised with cross-covariance (their rows and the mirrored columns).
+    /// Grows the state by landmarks initialised with cross-covariance (their rows, all of their part of the lower
+    /// triangle).
     fn append_initialised(&mut self, initialised: &[NewLandmark]) {
         if initialised.is_empty() {
             return;
         }
         let n = self.mean.len();
         let grown = n + 2 * initialised.len();
-        self.cov.resize_mut(grown, grown, 0.0);
+        let cov = self.cov.lower_mut();
+        cov.resize_mut(grown, grown, 0.0);
         self.mean =
             std::mem::replace(&mut self.mean, DVector::zeros(0)).resize_vertically(grown, 0.0);
         for (a, (landmark, rows)) in initialised.iter().enumerate() {
             let col = n + 2 * a;
             self.mean.fixed_rows_mut::<2>(col).copy_from(landmark);
-            self.cov
-                .view_mut((col, 0), (2, rows.ncols()))
-                .copy_from(rows);
-            self.cov
-                .view_mut((0, col), (rows.ncols(), 2))
-                .copy_from(&rows.transpose());
+            // the landmark's rows, in the lower triangle up to its own 2x2 block
+            cov.view_mut((col, 0), (2, rows.ncols())).copy_from(rows);
         }
     }
 }

@@ -38,6 +38,7 @@ mod oc;
 #[doc(hidden)]
 pub mod oracle;
 mod report;
+mod symmetric;
 mod ukf;
 mod variant;
 

@@ -26,7 +26,8 @@ pub struct StatePredictions<'a, F> {
 }
 
 impl<'a, F: Fn(usize, &Vector2<Real>) -> Matrix2<Real>> StatePredictions<'a, F> {
-    /// Checks that `mean` is `3 + 2N` long and `cov` square of the same size.
+    /// Checks that `mean` is `3 + 2N` long and `cov` square of the same size. Only the lower triangle of `cov`
+    /// (diagonal included) is read.
     pub fn new(
         mean: &'a DVector<Real>,
         cov: &'a DMatrix<Real>,
@@ -82,14 +83,12 @@ impl<'a, F: Fn(usize, &Vector2<Real>) -> Matrix2<Real>> StatePredictions<'a, F> 
         (nu, jacobian, (self.noise)(obs, &predicted.z))
     }
 
-    /// `Sigma[I_a, I_b]`, read from the upper triangle (`Sigma` is exactly symmetric, an invariant of the filter):
-    /// in column-major storage that touches the top and the diagonal of the landmarks' own columns only, instead
-    /// of a far row of the pose columns.
+    /// `Sigma[I_a, I_b]`, read from the lower triangle only: the filter keeps no other (see `crate::symmetric`).
     fn block(&self, a: usize, b: usize) -> Matrix5<Real> {
         let (ia, ib) = (Self::indices(a), Self::indices(b));
         Matrix5::from_fn(|r, c| {
             let (r, c) = (ia[r], ib[c]);
-            self.cov[(r.min(c), r.max(c))]
+            self.cov[(r.max(c), r.min(c))]
         })
     }
 }

@@ -1,0 +1,122 @@
+//! The filter's covariance, kept by its lower triangle.
+
+use std::sync::OnceLock;
+
+use crate::{DMatrix, Real};
+use nalgebra::SMatrix;
+
+/// A symmetric `n x n` matrix kept by its lower triangle (diagonal included), column-major.
+///
+/// Why: a correction of rank `m` costs `n^2 m` multiply-adds on the whole matrix, half of that on one triangle.
+/// Mirroring the other half after each commit would be a transposed walk over the matrix, measured as dear as
+/// the multiply-adds it saves. So the filter reads and writes only the lower triangle, and the whole matrix is
+/// built when somebody asks for it ([`Self::full`]), once per change.
+///
+/// Invariant: the entries on and below the diagonal of [`Self::lower`] are the matrix; those above it are
+/// unspecified (stale values, or whatever a tile straddling the diagonal computed there).
+#[derive(Clone, Debug)]
+pub(crate) struct SymmetricLower {
+    lower: DMatrix<Real>,
+    /// The whole matrix, built from `lower` on the first call of [`Self::full`] after a change.
+    full: OnceLock<DMatrix<Real>>,
+}
+
+impl SymmetricLower {
+    /// The matrix whose lower triangle `m`'s is (nothing above the diagonal is read); `m` must be square.
+    pub fn from_lower(m: DMatrix<Real>) -> Self {
+        debug_assert!(m.is_square());
+        Self {
+            lower: m,
+            full: OnceLock::new(),
+        }
+    }
+
+    pub fn dim(&self) -> usize {
+        self.lower.nrows()
+    }
+
+    /// The storage: the matrix on and below the diagonal, unspecified above.
+    pub fn lower(&self) -> &DMatrix<Real> {
+        &self.lower
+    }
+
+    /// The storage, to change on and below the diagonal; forgets the whole matrix built before.
+    pub fn lower_mut(&mut self) -> &mut DMatrix<Real> {
+        self.full.take();
+        &mut self.lower
+    }
+
+    /// Entry `(i, j)`.
+    #[inline]
+    pub fn get(&self, i: usize, j: usize) -> Real {
+        self.lower[(i.max(j), i.min(j))]
+    }
+
+    /// The `K x K` block on the diagonal from `(k, k)`.
+    pub fn diagonal_block<const K: usize>(&self, k: usize) -> SMatrix<Real, K, K> {
+        SMatrix::from_fn(|r, c| self.get(k + r, k + c))
+    }
+
+    /// `out += h * column j`, entry by entry as `h * x + out_i` (what nalgebra's `axpy(h, x, 1)` rounds to). The
+    /// rows from `j` down are contiguous in the storage; above `j`, the column is row `j` of the lower triangle.
+    pub fn axpy_column(&self, h: Real, j: usize, out: &mut [Real]) {
+        let n = self.dim();
+        debug_assert!(j < n && out.len() == n);
+        for (i, y) in out[..j].iter_mut().enumerate() {
+            *y += h * self.lower[(j, i)];
+        }
+        let below = &self.lower.as_slice()[j * n + j..(j + 1) * n];
+        for (y, x) in out[j..].iter_mut().zip(below) {
+            *y += h * x;
+        }
+    }
+
+    /// The whole symmetric matrix: built on the first call after a change (a copy and a mirror, O(n^2)), then
+    /// kept until the next change.
+    pub fn full(&self) -> &DMatrix<Real> {
+        self.full.get_or_init(|| {
+            let mut m = self.lower.clone();
+            m.fill_upper_triangle_with_lower_triangle();
+            m
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A symmetric matrix, and the same with everything above the diagonal spoiled.
+    fn sample(n: usize) -> (DMatrix<Real>, SymmetricLower) {
+        let a = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 5) as Real - 1.7);
+        let s = &a * a.transpose();
+        let spoiled = DMatrix::from_fn(n, n, |i, j| if i < j { Real::NAN } else { s[(i, j)] });
+        (s, SymmetricLower::from_lower(spoiled))
+    }
+
+    #[test]
+    fn every_read_sees_the_symmetric_matrix_and_nothing_above_the_diagonal() {
+        let (s, m) = sample(9);
+        assert_eq!(m.full(), &s);
+        assert_eq!(m.get(2, 7), s[(2, 7)]);
+        assert_eq!(m.get(7, 2), s[(7, 2)]);
+        assert_eq!(m.diagonal_block::<3>(4), s.fixed_view::<3, 3>(4, 4).into_owned());
+        for j in [0, 4, 8] {
+            let mut got = vec![0.5; 9];
+            m.axpy_column(-1.5, j, &mut got);
+            let mut expected = nalgebra::DVector::from_element(9, 0.5);
+            expected.axpy(-1.5, &s.column(j), 1.0);
+            let bits = |v: &[Real]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&got), bits(expected.as_slice()), "column {j}");
+        }
+    }
+
+    #[test]
+    fn a_change_through_lower_mut_rebuilds_the_whole_matrix() {
+        let (s, mut m) = sample(4);
+        assert_eq!(m.full(), &s);
+        m.lower_mut()[(3, 1)] = 42.0;
+        assert_eq!(m.full()[(1, 3)], 42.0);
+        assert_eq!(m.full()[(3, 1)], 42.0);
+    }
+}

@@ -154,7 +154,8 @@ impl EkfSlam {
             // removing rows and columns keeps the lower triangle below the diagonal (slots stay in order)
             match remove_landmarks(&self.mean, self.cov.lower(), &changes.removed) {
                 Ok((mean, cov)) => {
-                    (self.mean, self.cov) = (mean, crate::symmetric::SymmetricLower::from_lower(cov))
+                    (self.mean, self.cov) =
+                        (mean, crate::symmetric::SymmetricLower::from_lower(cov))
                 }
                 Err(e) => {
                     // Cannot happen (the manager's slots are the state's); undo the correction all the same.

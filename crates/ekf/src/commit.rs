@@ -463,11 +463,19 @@ mod tests {
                 for (name, path) in &paths {
                     let mut got = spoiled_above(&p);
                     path(got.as_mut_slice(), v.as_slice(), n);
-                    assert_eq!(lower_bits(&got), lower_bits(&expected), "{name}: n = {n}, m = {m}");
+                    assert_eq!(
+                        lower_bits(&got),
+                        lower_bits(&expected),
+                        "{name}: n = {n}, m = {m}"
+                    );
                 }
                 let mut dispatched = spoiled_above(&p);
                 subtract_gram(&mut dispatched, &v);
-                assert_eq!(lower_bits(&dispatched), lower_bits(&expected), "dispatch: n = {n}");
+                assert_eq!(
+                    lower_bits(&dispatched),
+                    lower_bits(&expected),
+                    "dispatch: n = {n}"
+                );
             }
         }
     }
@@ -524,11 +532,19 @@ mod tests {
                 for (name, path) in &paths {
                     let mut got = spoiled_above(&p);
                     path(got.as_mut_slice(), &terms);
-                    assert_eq!(lower_bits(&got), lower_bits(&expected), "{name}: n = {n}, m = {m}");
+                    assert_eq!(
+                        lower_bits(&got),
+                        lower_bits(&expected),
+                        "{name}: n = {n}, m = {m}"
+                    );
                 }
                 let mut dispatched = spoiled_above(&p);
                 add_joseph(&mut dispatched, &v, &k, &b);
-                assert_eq!(lower_bits(&dispatched), lower_bits(&expected), "dispatch: n = {n}");
+                assert_eq!(
+                    lower_bits(&dispatched),
+                    lower_bits(&expected),
+                    "dispatch: n = {n}"
+                );
             }
         }
     }

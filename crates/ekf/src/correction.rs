@@ -45,20 +45,27 @@ impl PriorCov<'_> {
     /// `Sigma0 H^T`, `dim x 2k`, from the five non-zero columns of each block.
     fn times_ht(&self, blocks: &[HBlock]) -> DMatrix<Real> {
         let n = self.cov.dim();
+        // the pose columns, then each block's two landmark columns (a landmark beyond the stored state has only
+        // its prior block, added below: column 0 stands in, unused)
+        let wanted: Vec<usize> = (0..3)
+            .chain(blocks.iter().flat_map(|b| [b.col, b.col + 1]))
+            .map(|c| if c < n { c } else { 0 })
+            .collect();
+        let columns = self.cov.columns(&wanted);
         let mut b = DMatrix::zeros(self.dim, 2 * blocks.len());
         for (k, block) in blocks.iter().enumerate() {
             for row in 0..2 {
-                let at = (2 * k + row) * self.dim;
-                let out = &mut b.as_mut_slice()[at..at + self.dim];
+                let mut out = b.column_mut(2 * k + row);
                 for c in 0..3 {
                     let h = block.dz_dpose[(row, c)];
-                    self.cov.axpy_column(h, c, &mut out[..n]);
+                    out.rows_mut(0, n).axpy(h, &columns.column(c), 1.0);
                 }
                 for c in 0..2 {
                     let h = block.dz_dlandmark[(row, c)];
                     let col = block.col + c;
                     if col < n {
-                        self.cov.axpy_column(h, col, &mut out[..n]);
+                        out.rows_mut(0, n)
+                            .axpy(h, &columns.column(3 + 2 * k + c), 1.0);
                     } else {
                         out[col] += self.extra_variance * h;
                     }
@@ -72,9 +79,13 @@ impl PriorCov<'_> {
     /// columns.
     fn top_rows(&self, rows: usize) -> DMatrix<Real> {
         let n = self.cov.dim();
-        DMatrix::from_fn(rows, self.dim, |r, j| {
-            if j < n { self.cov.get(r, j) } else { 0.0 }
-        })
+        DMatrix::from_fn(
+            rows,
+            self.dim,
+            |r, j| {
+                if j < n { self.cov.get(r, j) } else { 0.0 }
+            },
+        )
     }
 }
 
@@ -89,6 +100,50 @@ pub(crate) fn h_times(blocks: &[HBlock], m: &DMatrix<Real>) -> DMatrix<Real> {
         rows.gemm(1.0, &block.dz_dlandmark, &landmark_rows, 1.0);
     }
     out
+}
+
+/// The gain `K = B S^-1` (`n x m`) from the Cholesky factor `l` of `S = L L^T` (`m x m`): `Y L^T = B` solved
+/// forward, then `K L = Y` backward, a column at a time, each step an axpy over `n` contiguous rows. (Solving
+/// `S K^T = B^T` instead transposes `B` and `K` and runs `n` tiny solves with strided access.)
+///
+/// `(Y L^T)_j = sum_{p <= j} y_p L_jp` and `(K L)_j = sum_{p >= j} k_p L_pj`, so
+/// `y_j = (b_j - sum_{p < j} y_p L_jp) / L_jj` and `k_j = (y_j - sum_{p > j} k_p L_pj) / L_jj`;
+/// `K = B L^-T L^-1 = B (L L^T)^-1`.
+pub(crate) fn gain(b: &DMatrix<Real>, l: &DMatrix<Real>) -> DMatrix<Real> {
+    let (n, m) = b.shape();
+    debug_assert!(l.nrows() == m && l.ncols() == m);
+    let mut k = b.clone();
+    // column `target` -= a * column `source` (two distinct columns of the same storage)
+    let axpy = |data: &mut [Real], target: usize, source: usize, a: Real| {
+        let (t, s) = if source < target {
+            let (head, tail) = data.split_at_mut(target * n);
+            (&mut tail[..n], &head[source * n..(source + 1) * n])
+        } else {
+            let (head, tail) = data.split_at_mut(source * n);
+            (&mut head[target * n..(target + 1) * n], &tail[..n])
+        };
+        for (y, x) in t.iter_mut().zip(s.iter()) {
+            *y -= a * x;
+        }
+    };
+    let data = k.as_mut_slice();
+    for j in 0..m {
+        for p in 0..j {
+            axpy(data, j, p, l[(j, p)]);
+        }
+        data[j * n..(j + 1) * n]
+            .iter_mut()
+            .for_each(|y| *y /= l[(j, j)]);
+    }
+    for j in (0..m).rev() {
+        for p in j + 1..m {
+            axpy(data, j, p, l[(p, j)]);
+        }
+        data[j * n..(j + 1) * n]
+            .iter_mut()
+            .for_each(|y| *y /= l[(j, j)]);
+    }
+    k
 }
 
 /// The correction accumulated so far: `Sigma = Sigma0 + U C U^T`, and the same terms kept apart for the commit:
@@ -355,6 +410,25 @@ mod tests {
                 );
                 assert_eq!(plain, plain.transpose(), "{form:?} n = {n}");
             }
+        }
+    }
+
+    /// The column sweeps give `B S^-1` to rounding, for one to ten observations.
+    #[test]
+    fn gain_is_b_times_the_inverse_of_s() {
+        for m in [2, 4, 10] {
+            let n = 37;
+            let b = DMatrix::from_fn(n, m, |i, j| ((i * 5 + j * 3) % 13) as Real * 0.07 - 0.4);
+            let s = spd(m) * 3.0 + DMatrix::identity(m, m);
+            let chol = s.clone().cholesky().expect("SPD");
+            let got = gain(&b, &chol.l());
+            let expected = &b * s.clone().try_inverse().expect("invertible");
+            assert!(
+                (&got - &expected).amax() <= 1e-14 * expected.amax() * m as Real,
+                "m = {m}: {:e}",
+                (&got - &expected).amax()
+            );
+            assert!((&got * &s - &b).amax() <= 1e-13 * b.amax());
         }
     }
 

@@ -4,7 +4,7 @@ use std::collections::HashMap;
 
 use nalgebra::{Cholesky, Dyn, Matrix2xX, SMatrix};
 
-use crate::correction::{HBlock, LowRank, PriorCov, h_times};
+use crate::correction::{HBlock, LowRank, PriorCov, gain, h_times};
 use crate::known_id::{self, Innovation};
 use crate::models::{self, MotionPrediction};
 use crate::symmetric::SymmetricLower;
@@ -190,7 +190,8 @@ impl EkfSlam {
             initial_pose.y,
             wrap_angle(initial_pose.z),
         ]);
-        let cov = SymmetricLower::from_lower(DMatrix::from_column_slice(3, 3, initial_cov.as_slice()));
+        let cov =
+            SymmetricLower::from_lower(DMatrix::from_column_slice(3, 3, initial_cov.as_slice()));
         let anonymous = match config.association {
             crate::Association::KnownIds => None,
             crate::Association::Anonymous(a) => Some(crate::anonymous::Anonymous::new(&a)?),
@@ -838,7 +839,7 @@ impl CorrectionContext<'_> {
             qs.push(q);
         }
         let (b, s, chol) = self.stacked_terms(prior, correction, &blocks, &qs, used)?;
-        let k = chol.solve(&b.transpose()).transpose() * self.gain_scale; // K = B S^-1
+        let k = gain(&b, &chol.l()) * self.gain_scale; // K = B S^-1
         *mean += &k * &nu;
         mean[2] = wrap_angle(mean[2]);
         correction.push(&k, &b, &chol.l());

@@ -57,18 +57,26 @@ impl SymmetricLower {
         SMatrix::from_fn(|r, c| self.get(k + r, k + c))
     }
 
-    /// `out += h * column j`, entry by entry as `h * x + out_i` (what nalgebra's `axpy(h, x, 1)` rounds to). The
-    /// rows from `j` down are contiguous in the storage; above `j`, the column is row `j` of the lower triangle.
-    pub fn axpy_column(&self, h: Real, j: usize, out: &mut [Real]) {
+    /// The columns `js` (`n x js.len()`). From the diagonal down a column is contiguous in the storage; above
+    /// it, it is a row of the lower triangle, gathered in one sweep over the storage's columns for all of `js`
+    /// (a row read alone would touch one cache line and one page per entry, for each column asked for).
+    pub fn columns(&self, js: &[usize]) -> DMatrix<Real> {
         let n = self.dim();
-        debug_assert!(j < n && out.len() == n);
-        for (i, y) in out[..j].iter_mut().enumerate() {
-            *y += h * self.lower[(j, i)];
+        let storage = self.lower.as_slice();
+        let mut out = DMatrix::zeros(n, js.len());
+        for (k, &j) in js.iter().enumerate() {
+            out.view_mut((j, k), (n - j, 1))
+                .copy_from_slice(&storage[j * n + j..(j + 1) * n]);
         }
-        let below = &self.lower.as_slice()[j * n + j..(j + 1) * n];
-        for (y, x) in out[j..].iter_mut().zip(below) {
-            *y += h * x;
+        let last = js.iter().copied().max().unwrap_or(0);
+        for (i, column) in storage.chunks_exact(n).take(last).enumerate() {
+            for (k, &j) in js.iter().enumerate() {
+                if i < j {
+                    out[(i, k)] = column[j];
+                }
+            }
         }
+        out
     }
 
     /// The whole symmetric matrix: built on the first call after a change (a copy and a mirror, O(n^2)), then
@@ -100,15 +108,16 @@ mod tests {
         assert_eq!(m.full(), &s);
         assert_eq!(m.get(2, 7), s[(2, 7)]);
         assert_eq!(m.get(7, 2), s[(7, 2)]);
-        assert_eq!(m.diagonal_block::<3>(4), s.fixed_view::<3, 3>(4, 4).into_owned());
-        for j in [0, 4, 8] {
-            let mut got = vec![0.5; 9];
-            m.axpy_column(-1.5, j, &mut got);
-            let mut expected = nalgebra::DVector::from_element(9, 0.5);
-            expected.axpy(-1.5, &s.column(j), 1.0);
-            let bits = |v: &[Real]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-            assert_eq!(bits(&got), bits(expected.as_slice()), "column {j}");
+        assert_eq!(
+            m.diagonal_block::<3>(4),
+            s.fixed_view::<3, 3>(4, 4).into_owned()
+        );
+        let js = [8, 0, 4, 5, 4];
+        let got = m.columns(&js);
+        for (k, &j) in js.iter().enumerate() {
+            assert_eq!(got.column(k), s.column(j), "column {j}");
         }
+        assert_eq!(m.columns(&[]).ncols(), 0);
     }
 
     #[test]

@@ -1154,6 +1154,127 @@ mod tests {
         ));
     }
 
+    /// Nothing in the filter reads Sigma above the diagonal of its storage: a filter whose entries above the
+    /// diagonal are spoiled (NaN) after every call gives the bits of one left alone, in both update modes and
+    /// covariance forms, with landmarks initialised with cross-covariance or a prior, and with association
+    /// without ids (which also deletes landmarks), through predictions, new landmarks and re-observations.
+    #[test]
+    fn nothing_reads_above_the_diagonal() {
+        let spoil = |f: &mut EkfSlam| {
+            let m = f.cov.lower_mut();
+            for j in 1..m.ncols() {
+                for i in 0..j {
+                    m[(i, j)] = Real::NAN;
+                }
+            }
+        };
+        let bits = |m: &[Real]| m.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        let noise = MeasurementNoise::Fixed(Matrix2::new(0.02, 0.0, 0.0, 0.001));
+        let anonymous = crate::Association::Anonymous(crate::AnonymousAssociation {
+            association: crate::association::AssociationConfig::new(
+                crate::association::Method::Jcbb,
+            ),
+            management: crate::landmarks::ManagementConfig::default(),
+            view: crate::ViewLimits {
+                min_range: 0.0,
+                max_range: 100.0,
+                fov: std::f64::consts::TAU,
+            },
+        });
+        let mut cases = Vec::new();
+        for mode in [UpdateMode::Sequential, UpdateMode::Batch] {
+            for form in [CovarianceUpdate::Standard, CovarianceUpdate::Joseph] {
+                for init in [
+                    LandmarkInit::CrossCovariance,
+                    LandmarkInit::Prior { variance: 50.0 },
+                ] {
+                    cases.push((mode, form, init, crate::Association::KnownIds));
+                }
+            }
+        }
+        cases.push((
+            UpdateMode::Sequential,
+            CovarianceUpdate::Joseph,
+            LandmarkInit::CrossCovariance,
+            anonymous,
+        ));
+        for (mode, form, init, association) in cases {
+            let mut config = FilterConfig::new(MotionNoise::VelocityAlpha([
+                0.01, 0.002, 0.002, 0.01, 0.001, 0.001,
+            ]));
+            (
+                config.update_mode,
+                config.covariance_update,
+                config.landmark_init,
+            ) = (mode, form, init);
+            config.association = association;
+            let p0 = Matrix3::from_diagonal(&Vector3::new(0.01, 0.02, 0.005));
+            let mut clean = EkfSlam::new(Vector3::new(0.1, -0.2, 0.3), p0, config).unwrap();
+            let mut spoiled = clean.clone();
+            spoil(&mut spoiled);
+            // eight landmarks on a ring, seen from a robot turning inside it, a few more each step
+            let truth = |id: u64| {
+                let a = id as Real * 0.8;
+                Vector2::new(4.0 * a.cos(), 4.0 * a.sin())
+            };
+            for step in 0..12u64 {
+                let u = Control::Velocity {
+                    v: 0.4,
+                    omega: 0.3,
+                    dt: 0.2,
+                };
+                clean.predict(&u).unwrap();
+                spoiled.predict(&u).unwrap();
+                spoil(&mut spoiled);
+                let pose = clean.pose();
+                let obs: Vec<Observation> = (1..=(2 + step / 2).min(8))
+                    .map(|id| {
+                        let z = models::predict_measurement(
+                            &Measurement::RangeBearing {
+                                range: 0.0,
+                                bearing: 0.0,
+                            },
+                            &pose,
+                            &truth(id),
+                        )
+                        .z;
+                        Observation {
+                            id: Some(id),
+                            z: Measurement::RangeBearing {
+                                range: z[0] + 0.01 * (step as Real).sin(),
+                                bearing: z[1] - 0.005,
+                            },
+                            noise,
+                        }
+                    })
+                    .collect();
+                clean.update(&obs).unwrap();
+                spoiled.update(&obs).unwrap();
+                let what = format!("{mode:?} {form:?} {init:?} step {step}");
+                assert_eq!(
+                    bits(spoiled.cov().as_slice()),
+                    bits(clean.cov().as_slice()),
+                    "{what}"
+                );
+                assert!(clean.cov().iter().all(|x| x.is_finite()), "{what}");
+                spoil(&mut spoiled);
+                assert_eq!(
+                    bits(spoiled.mean.as_slice()),
+                    bits(clean.mean.as_slice()),
+                    "{what}"
+                );
+                assert_eq!(spoiled.pose_cov(), clean.pose_cov(), "{what}");
+                for &id in clean.landmark_ids() {
+                    assert_eq!(spoiled.landmark(id), clean.landmark(id), "{what}");
+                }
+            }
+            assert!(
+                clean.landmark_ids().len() >= 6,
+                "the test maps its landmarks"
+            );
+        }
+    }
+
     /// Joseph wiring: with the optimal gain the Joseph and standard forms agree (to rounding), so a filter that
     /// silently ran the standard form under `CovarianceUpdate::Joseph` would pass every other test. With a
     /// deliberately wrong gain `K = 1.3 K*` they differ: the Joseph form must give the dense

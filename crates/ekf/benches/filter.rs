@@ -1,5 +1,6 @@
-//! Cost of predict, of a one-observation update and of a 5-observation step (sequential and batch) against the
-//! number of landmarks N, the naive dense oracle where it finishes, and one read+write pass over a same-size
+//! Cost of predict, of a one-observation update and of a 5-observation step (sequential and batch; batch also
+//! followed by a read of the whole Sigma, which the filter builds from its one triangle) against the number of
+//! landmarks N, the naive dense oracle where it finishes, and one read+write pass over a same-size
 //! matrix (the memory-bandwidth floor of an O(N^2) update). After the groups it prints a table of each figure
 //! divided by the pass and the fitted exponent of the update time in N, read from criterion's estimates.
 //! Run: `cargo bench -p ekfslam-ekf --bench filter` (`EKFSLAM_BENCH_5000=1` adds N = 5000, about 4 GB).
@@ -123,6 +124,15 @@ fn bench_filter(c: &mut Criterion) {
                 b.iter(|| stepping.update(black_box(&step)).expect("update"))
             });
         }
+        // the same batch step, then the whole Sigma read: the filter keeps one triangle, and `cov()` builds the
+        // whole matrix on its first call after a change (what a consumer of all of Sigma every step pays)
+        let mut reading = mapped_filter_in(n, CovarianceUpdate::Standard, UpdateMode::Batch);
+        group.bench_with_input(BenchmarkId::new("step5_batch_cov", n), &n, |b, _| {
+            b.iter(|| {
+                reading.update(black_box(&step)).expect("update");
+                black_box(reading.cov()[(n, 3)])
+            })
+        });
 
         if n < LARGE {
             let mut joseph = mapped_filter(n, CovarianceUpdate::Joseph);
@@ -180,11 +190,12 @@ fn fitted_exponent(points: &[(usize, f64)]) -> Option<f64> {
 
 /// The table of the figures divided by the pass, and the fitted exponents (N >= 100), after the groups.
 fn ratios(_: &mut Criterion) {
-    const FUNCTIONS: [&str; 5] = [
+    const FUNCTIONS: [&str; 6] = [
         "predict",
         "update_one",
         "step5_sequential",
         "step5_batch",
+        "step5_batch_cov",
         "update_one_joseph",
     ];
     eprintln!("\nmedian time / one read+write pass over Sigma (bandwidth_floor)");

@@ -157,12 +157,13 @@ pub(crate) struct LowRank {
     cross: DMatrix<Real>,
 }
 
-/// `a` with the columns of `b` appended.
+/// `a` with the columns of `b` appended (column-major: the storage grows at its end, amortised like a `Vec`).
 fn append_columns(a: &mut DMatrix<Real>, b: &DMatrix<Real>) {
-    let (m, p) = (a.ncols(), b.ncols());
-    let grown = std::mem::replace(a, DMatrix::zeros(0, 0)).resize_horizontally(m + p, 0.0);
-    *a = grown;
-    a.columns_mut(m, p).copy_from(b);
+    let (n, m, p) = (a.nrows(), a.ncols(), b.ncols());
+    debug_assert_eq!(b.nrows(), n);
+    let mut data: Vec<Real> = std::mem::replace(a, DMatrix::zeros(n, 0)).data.into();
+    data.extend_from_slice(b.as_slice());
+    *a = DMatrix::from_vec(n, m + p, data);
 }
 
 impl LowRank {

@@ -82,12 +82,33 @@ impl SymmetricLower {
     /// The whole symmetric matrix: built on the first call after a change (a copy and a mirror, O(n^2)), then
     /// kept until the next change.
     pub fn full(&self) -> &DMatrix<Real> {
-        self.full.get_or_init(|| {
-            let mut m = self.lower.clone();
-            m.fill_upper_triangle_with_lower_triangle();
-            m
-        })
+        self.full.get_or_init(|| mirrored(&self.lower))
     }
+}
+
+/// Edge of the square tiles [`mirrored`] transposes: a tile's 64 source and 64 target column pieces (512 bytes
+/// each) stay in the L1 cache, and every access is to a contiguous piece of a column.
+const TILE: usize = 64;
+
+/// The symmetric matrix whose lower triangle `lower`'s is: the lower triangle copied, the upper one transposed
+/// from it tile by tile (entry by entry, `(i, j) <- (j, i)` reads a row: one cache line and one page per entry).
+fn mirrored(lower: &DMatrix<Real>) -> DMatrix<Real> {
+    let n = lower.nrows();
+    let mut out = lower.clone();
+    let (src, dst) = (lower.as_slice(), out.as_mut_slice());
+    for j0 in (0..n).step_by(TILE) {
+        let j1 = (j0 + TILE).min(n);
+        for i0 in (0..j1).step_by(TILE) {
+            let i1 = (i0 + TILE).min(n);
+            // target column j, rows i0..min(i1, j): row j of the lower triangle, i.e. entry j of columns i
+            for j in j0..j1 {
+                for i in i0..i1.min(j) {
+                    dst[j * n + i] = src[i * n + j];
+                }
+            }
+        }
+    }
+    out
 }
 
 #[cfg(test)]
@@ -118,6 +139,14 @@ mod tests {
             assert_eq!(got.column(k), s.column(j), "column {j}");
         }
         assert_eq!(m.columns(&[]).ncols(), 0);
+    }
+
+    #[test]
+    fn the_whole_matrix_is_mirrored_across_tile_edges() {
+        for n in [1, 63, 64, 65, 130] {
+            let (s, m) = sample(n);
+            assert_eq!(m.full(), &s, "n = {n}");
+        }
     }
 
     #[test]

@@ -36,36 +36,74 @@ pub(crate) struct HBlock {
 /// The covariance before this update: the filter's `cov`, extended to `dim` with independent blocks
 /// `extra_variance * I` for landmarks added with a prior in this update (not materialised until the commit).
 pub(crate) struct PriorCov<'a> {
-    pub cov: &'a SymmetricLower,
-    pub dim: usize,
-    pub extra_variance: Real,
+    cov: &'a SymmetricLower,
+    dim: usize,
+    extra_variance: Real,
+    /// The pose columns and the columns of the landmarks this update observes (`gathered.0[k]` is column `k`
+    /// of `gathered.1`), read once: above the diagonal a column is a row of the lower triangle, one cache line
+    /// and one page per entry, which sequential updates would otherwise read once per observation.
+    gathered: (Vec<usize>, DMatrix<Real>),
 }
 
-impl PriorCov<'_> {
+impl<'a> PriorCov<'a> {
+    /// The prior `cov` extended to `dim`, with its pose columns and the columns `landmark_columns` (those within
+    /// `cov`; each landmark's first column, the second follows it) read at once.
+    pub fn new(
+        cov: &'a SymmetricLower,
+        dim: usize,
+        extra_variance: Real,
+        landmark_columns: impl IntoIterator<Item = usize>,
+    ) -> Self {
+        let n = cov.dim();
+        let mut ids: Vec<usize> = (0..3)
+            .chain(
+                landmark_columns
+                    .into_iter()
+                    .filter(|&c| c + 1 < n)
+                    .flat_map(|c| [c, c + 1]),
+            )
+            .collect();
+        ids.sort_unstable();
+        ids.dedup();
+        let columns = cov.columns(&ids);
+        Self {
+            cov,
+            dim,
+            extra_variance,
+            gathered: (ids, columns),
+        }
+    }
+
     /// `Sigma0 H^T`, `dim x 2k`, from the five non-zero columns of each block.
     fn times_ht(&self, blocks: &[HBlock]) -> DMatrix<Real> {
         let n = self.cov.dim();
-        // the pose columns, then each block's two landmark columns (a landmark beyond the stored state has only
-        // its prior block, added below: column 0 stands in, unused)
-        let wanted: Vec<usize> = (0..3)
-            .chain(blocks.iter().flat_map(|b| [b.col, b.col + 1]))
-            .map(|c| if c < n { c } else { 0 })
+        // the block's columns that were not gathered up front (none when the update's blocks are what `new` was
+        // told), read now
+        let (ids, gathered) = &self.gathered;
+        let stored = |c: usize| c < n;
+        let missing: Vec<usize> = (blocks.iter())
+            .flat_map(|b| [b.col, b.col + 1])
+            .filter(|&c| stored(c) && ids.binary_search(&c).is_err())
             .collect();
-        let columns = self.cov.columns(&wanted);
+        let extra = self.cov.columns(&missing);
+        // every stored column asked for below is in `ids` or in `missing`
+        let column = |c: usize| match ids.binary_search(&c) {
+            Ok(k) => gathered.column(k),
+            Err(_) => extra.column(missing.iter().position(|&m| m == c).unwrap_or_default()),
+        };
         let mut b = DMatrix::zeros(self.dim, 2 * blocks.len());
         for (k, block) in blocks.iter().enumerate() {
             for row in 0..2 {
                 let mut out = b.column_mut(2 * k + row);
                 for c in 0..3 {
                     let h = block.dz_dpose[(row, c)];
-                    out.rows_mut(0, n).axpy(h, &columns.column(c), 1.0);
+                    out.rows_mut(0, n).axpy(h, &column(c), 1.0);
                 }
                 for c in 0..2 {
                     let h = block.dz_dlandmark[(row, c)];
                     let col = block.col + c;
-                    if col < n {
-                        out.rows_mut(0, n)
-                            .axpy(h, &columns.column(3 + 2 * k + c), 1.0);
+                    if stored(col) {
+                        out.rows_mut(0, n).axpy(h, &column(col), 1.0);
                     } else {
                         out[col] += self.extra_variance * h;
                     }
@@ -299,11 +337,7 @@ mod tests {
             0.01, 0.002, 0.03, 0.004,
         ]));
         let stored = SymmetricLower::from_lower(p.clone());
-        let prior = PriorCov {
-            cov: &stored,
-            dim: n,
-            extra_variance: 0.0,
-        };
+        let prior = PriorCov::new(&stored, n, 0.0, []);
         let acc = LowRank::new(n, CovarianceUpdate::Standard);
         let b = acc.sigma_ht(&prior, &blocks);
         let h = dense_h(&blocks, n);
@@ -447,16 +481,8 @@ mod tests {
             SymmetricLower::from_lower(p),
             SymmetricLower::from_lower(full),
         );
-        let virtual_prior = PriorCov {
-            cov: &p,
-            dim: n + 2,
-            extra_variance: 50.0,
-        };
-        let real_prior = PriorCov {
-            cov: &full,
-            dim: n + 2,
-            extra_variance: 0.0,
-        };
+        let virtual_prior = PriorCov::new(&p, n + 2, 50.0, [3, n]);
+        let real_prior = PriorCov::new(&full, n + 2, 0.0, []);
         let acc = LowRank::new(n + 2, CovarianceUpdate::Standard);
         let a = acc.sigma_ht(&virtual_prior, &blocks);
         let b = acc.sigma_ht(&real_prior, &blocks);

@@ -427,11 +427,12 @@ impl EkfSlam {
         } else {
             0
         };
-        let prior = PriorCov {
-            cov: &self.cov,
+        let prior = PriorCov::new(
+            &self.cov,
             dim,
-            extra_variance: prior_variance.unwrap_or(0.0),
-        };
+            prior_variance.unwrap_or(0.0),
+            corrected.iter().map(Used::column),
+        );
         let mut mean = self.mean.clone().resize_vertically(dim, 0.0);
         let mut correction = LowRank::new(dim, self.config.covariance_update);
         let mut innovations: Vec<Option<Innovation>> = vec![None; obs.len()];
@@ -839,7 +840,8 @@ impl CorrectionContext<'_> {
             qs.push(q);
         }
         let (b, s, chol) = self.stacked_terms(prior, correction, &blocks, &qs, used)?;
-        let k = gain(&b, &chol.l()) * self.gain_scale; // K = B S^-1
+        let mut k = gain(&b, &chol.l()); // K = B S^-1
+        k *= self.gain_scale;
         *mean += &k * &nu;
         mean[2] = wrap_angle(mean[2]);
         correction.push(&k, &b, &chol.l());

@@ -1,6 +1,6 @@
 //! The filter's covariance, kept by its lower triangle.
 
-use std::sync::OnceLock;
+use std::sync::{Mutex, OnceLock};
 
 use crate::{DMatrix, Real};
 use nalgebra::SMatrix;
@@ -14,11 +14,24 @@ use nalgebra::SMatrix;
 ///
 /// Invariant: the entries on and below the diagonal of [`Self::lower`] are the matrix; those above it are
 /// unspecified (stale values, or whatever a tile straddling the diagonal computed there).
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 pub(crate) struct SymmetricLower {
     lower: DMatrix<Real>,
     /// The whole matrix, built from `lower` on the first call of [`Self::full`] after a change.
     full: OnceLock<DMatrix<Real>>,
+    /// The previous whole matrix's storage, for the next one: fresh memory costs a page fault per 4 KiB, more
+    /// than the copy (a 32 MB matrix: ~30 ms against ~5).
+    spare: Mutex<Option<DMatrix<Real>>>,
+}
+
+impl Clone for SymmetricLower {
+    fn clone(&self) -> Self {
+        Self {
+            lower: self.lower.clone(),
+            full: self.full.clone(),
+            spare: Mutex::new(None),
+        }
+    }
 }
 
 impl SymmetricLower {
@@ -28,6 +41,7 @@ impl SymmetricLower {
         Self {
             lower: m,
             full: OnceLock::new(),
+            spare: Mutex::new(None),
         }
     }
 
@@ -42,7 +56,12 @@ impl SymmetricLower {
 
     /// The storage, to change on and below the diagonal; forgets the whole matrix built before.
     pub fn lower_mut(&mut self) -> &mut DMatrix<Real> {
-        self.full.take();
+        if let Some(full) = self.full.take() {
+            *self
+                .spare
+                .get_mut()
+                .unwrap_or_else(|poisoned| poisoned.into_inner()) = Some(full);
+        }
         &mut self.lower
     }
 
@@ -82,28 +101,38 @@ impl SymmetricLower {
     /// The whole symmetric matrix: built on the first call after a change (a copy and a mirror, O(n^2)), then
     /// kept until the next change.
     pub fn full(&self) -> &DMatrix<Real> {
-        self.full.get_or_init(|| mirrored(&self.lower))
+        self.full.get_or_init(|| {
+            let spare = self.spare.lock().ok().and_then(|mut spare| spare.take());
+            mirrored(&self.lower, spare)
+        })
     }
 }
 
-/// Edge of the square tiles [`mirrored`] transposes: a tile's 64 source and 64 target column pieces (512 bytes
-/// each) stay in the L1 cache, and every access is to a contiguous piece of a column.
-const TILE: usize = 64;
+/// Edge of the square tiles [`mirrored`] transposes: a tile's source and target column pieces stay in the L1
+/// cache and its pages in the TLB.
+const TILE: usize = 32;
 
-/// The symmetric matrix whose lower triangle `lower`'s is: the lower triangle copied, the upper one transposed
-/// from it tile by tile (entry by entry, `(i, j) <- (j, i)` reads a row: one cache line and one page per entry).
-fn mirrored(lower: &DMatrix<Real>) -> DMatrix<Real> {
+/// The symmetric matrix whose lower triangle `lower`'s is, in `spare`'s storage when it has the size: the lower
+/// triangle copied, the upper one transposed from it tile by tile (entry by entry, `(i, j) <- (j, i)` would read
+/// a row: one cache line and one page per entry).
+fn mirrored(lower: &DMatrix<Real>, spare: Option<DMatrix<Real>>) -> DMatrix<Real> {
     let n = lower.nrows();
-    let mut out = lower.clone();
+    let mut out = match spare {
+        Some(mut m) if m.shape() == lower.shape() => {
+            m.copy_from(lower);
+            m
+        }
+        _ => lower.clone(),
+    };
     let (src, dst) = (lower.as_slice(), out.as_mut_slice());
     for j0 in (0..n).step_by(TILE) {
         let j1 = (j0 + TILE).min(n);
         for i0 in (0..j1).step_by(TILE) {
-            let i1 = (i0 + TILE).min(n);
-            // target column j, rows i0..min(i1, j): row j of the lower triangle, i.e. entry j of columns i
-            for j in j0..j1 {
-                for i in i0..i1.min(j) {
-                    dst[j * n + i] = src[i * n + j];
+            // rows i of target columns j > i: entry j of source column i, read down the column
+            for i in i0..(i0 + TILE).min(j1) {
+                let column = &src[i * n..(i + 1) * n];
+                for j in j0.max(i + 1)..j1 {
+                    dst[j * n + i] = column[j];
                 }
             }
         }
@@ -156,5 +185,12 @@ mod tests {
         m.lower_mut()[(3, 1)] = 42.0;
         assert_eq!(m.full()[(1, 3)], 42.0);
         assert_eq!(m.full()[(3, 1)], 42.0);
+        // in the storage of the matrix before, which a change of size does not reuse
+        m.lower_mut().resize_mut(5, 5, 1.0);
+        assert_eq!(m.full().shape(), (5, 5));
+        assert_eq!(m.full()[(4, 1)], 1.0);
+        assert_eq!(m.full()[(1, 3)], 42.0);
+        let copy = m.clone();
+        assert_eq!(copy.full(), m.full());
     }
 }

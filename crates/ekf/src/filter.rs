@@ -327,6 +327,12 @@ impl EkfSlam {
         self.cov.full()
     }
 
+    /// Sigma's storage: the lower triangle (diagonal included) is Sigma's, above it the entries are unspecified.
+    /// Free; for what reads only that triangle.
+    pub fn cov_lower(&self) -> &DMatrix<Real> {
+        self.cov.lower()
+    }
+
     pub(crate) fn predict_with(
         &mut self,
         u: &Control,

@@ -100,7 +100,8 @@ pub fn state_nees(
 
 /// The joint map NEES over the mapped landmarks (2L dof), from the full covariance's map block (correlated
 /// landmarks!). `truth_map` holds the true positions in slot order, one per mapped landmark. With no landmark
-/// mapped it is 0 (0 dof).
+/// mapped it is 0 (0 dof). Only the lower triangle of `cov` is read (a Cholesky factorisation), so
+/// [`crate::SlamFilter::cov_lower`] will do.
 pub fn map_nees(
     mean: &DVector<Real>,
     cov: &DMatrix<Real>,

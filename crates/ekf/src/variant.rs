@@ -56,7 +56,15 @@ pub trait SlamFilter: Send {
         self.landmark(id).map(|_| LandmarkStatus::Confirmed)
     }
     fn mean(&self) -> &DVector<Real>;
+    /// Sigma, whole (for [`EkfSlam`] and the variants that wrap it, built from its one triangle on the first call
+    /// after a change: O(N^2), see [`EkfSlam::cov`]).
     fn cov(&self) -> &DMatrix<Real>;
+    /// A matrix whose lower triangle (diagonal included) is Sigma's; above the diagonal it is unspecified. Free
+    /// for every variant; what reads only that triangle (a Cholesky factorisation, a diagonal block's lower half)
+    /// should take this rather than [`Self::cov`].
+    fn cov_lower(&self) -> &DMatrix<Real> {
+        self.cov()
+    }
     /// What the last update did to the covariance ([`crate::CovarianceChange`]), for variants that correct
     /// through [`EkfSlam`]'s low-rank path; `None` for the others.
     fn last_change(&self) -> Option<crate::CovarianceChange<'_>> {
@@ -91,6 +99,9 @@ macro_rules! delegate_state {
         }
         fn cov(&self) -> &$crate::DMatrix<$crate::Real> {
             self.$($inner).+.cov()
+        }
+        fn cov_lower(&self) -> &$crate::DMatrix<$crate::Real> {
+            self.$($inner).+.cov_lower()
         }
         fn last_change(&self) -> Option<$crate::CovarianceChange<'_>> {
             self.$($inner).+.last_change()
@@ -168,6 +179,9 @@ impl SlamFilter for EkfSlam {
     }
     fn cov(&self) -> &DMatrix<Real> {
         EkfSlam::cov(self)
+    }
+    fn cov_lower(&self) -> &DMatrix<Real> {
+        EkfSlam::cov_lower(self)
     }
     fn last_change(&self) -> Option<crate::CovarianceChange<'_>> {
         EkfSlam::last_change(self)

@@ -323,13 +323,13 @@ fn confirmed_means(filter: &dyn ekf::SlamFilter, confirmed: &[u64]) -> Vec<f64> 
         .collect()
 }
 
-/// The landmark means, then the landmark block of Σ column by column, as slices of the filter's own storage
-/// (Σ is column-major).
+/// The landmark means, then the landmark block of Σ's lower triangle column by column (Σ is symmetric, so that
+/// is all of it), as slices of the filter's own storage (column-major).
 fn landmark_state(filter: &dyn ekf::SlamFilter) -> Vec<&[f64]> {
-    let (mean, cov) = (filter.mean().as_slice(), filter.cov().as_slice());
+    let (mean, cov) = (filter.mean().as_slice(), filter.cov_lower().as_slice());
     let n = mean.len();
     std::iter::once(&mean[3.min(n)..])
-        .chain((3..n).map(|j| &cov[j * n + 3..(j + 1) * n]))
+        .chain((3..n).map(|j| &cov[j * n + j..(j + 1) * n]))
         .collect()
 }
 
@@ -604,7 +604,8 @@ impl Metrics {
             self.map_factor = None;
             return Some((None, 0));
         };
-        let mut factor = MapFactor::follow(self.map_factor.take(), filter.cov(), ids, &change);
+        let mut factor =
+            MapFactor::follow(self.map_factor.take(), filter.cov_lower(), ids, &change);
         let value = factor
             .as_mut()
             .and_then(|f| f.nees_once(filter.mean(), &truth));
@@ -630,9 +631,11 @@ impl Metrics {
             let rows: Vec<usize> = (0..3)
                 .chain(slots.iter().flat_map(|s| [3 + 2 * s, 4 + 2 * s]))
                 .collect();
-            let (mean, cov) = (filter.mean(), filter.cov());
+            let (mean, cov) = (filter.mean(), filter.cov_lower());
             let sub_mean = DVector::from_fn(rows.len(), |i, _| mean[rows[i]]);
-            let sub_cov = DMatrix::from_fn(rows.len(), rows.len(), |i, j| cov[(rows[i], rows[j])]);
+            let sub_cov = DMatrix::from_fn(rows.len(), rows.len(), |i, j| {
+                cov[(rows[i].max(rows[j]), rows[i].min(rows[j]))]
+            });
             return (
                 ekf::nees::map_nees(&sub_mean, &sub_cov, &truth).ok(),
                 2 * slots.len(),
@@ -644,7 +647,7 @@ impl Metrics {
             .collect();
         match truth {
             Some(truth) if !truth.is_empty() => (
-                ekf::nees::map_nees(filter.mean(), filter.cov(), &truth).ok(),
+                ekf::nees::map_nees(filter.mean(), filter.cov_lower(), &truth).ok(),
                 2 * ids.len(),
             ),
             _ => (None, 0),

@@ -44,8 +44,8 @@ pub(super) struct MapFactor {
 }
 
 impl MapFactor {
-    /// The factor of the current map block (`cov`, landmarks `ids` in slot order) after the filter's update
-    /// `change`: `previous` itself when it is of that update, `previous` carried through the change when it is of
+    /// The factor of the current map block (of `cov`, of which only the lower triangle is read; landmarks `ids`
+    /// in slot order) after the filter's update `change`: `previous` itself when it is of that update, `previous` carried through the change when it is of
     /// the update before, else a new factorisation. `None` when the map block is not positive definite.
     pub fn follow(
         previous: Option<Self>,
@@ -205,8 +205,9 @@ fn downdate(l: &mut DMatrix<f64>, xs: &mut DMatrix<f64>) {
 fn appended(l: DMatrix<f64>, cov: &DMatrix<f64>, d: usize) -> Option<DMatrix<f64>> {
     let d0 = l.nrows();
     let m = d - d0;
-    // L11 X = S_on, so X^T = L21
-    let x = l.solve_lower_triangular(&cov.view((3, 3 + d0), (d0, m)))?;
+    // L11 X = S_on, so X^T = L21; S_on read as the transpose of S_no, in the lower triangle (and the Schur
+    // complement's upper half is never read: Cholesky reads the lower one)
+    let x = l.solve_lower_triangular(&cov.view((3 + d0, 3), (m, d0)).transpose())?;
     let schur = cov.view((3 + d0, 3 + d0), (m, m)) - x.transpose() * &x;
     let l22 = Cholesky::new(schur)?.unpack();
     let mut grown = l.resize(d, d, 0.0);
@@ -344,7 +345,7 @@ mod tests {
                             continue;
                         }
                         let change = f.last_change().expect("an update");
-                        factor = MapFactor::follow(factor.take(), f.cov(), ids, &change);
+                        factor = MapFactor::follow(factor.take(), f.cov_lower(), ids, &change);
                         let fac = factor.as_ref().expect("the map block is positive definite");
                         if k == 201 {
                             assert!(!fac.followed, "{what}: followed across an unseen update");

@@ -35,6 +35,13 @@ pub enum RecorderError {
         source: std::io::Error,
     },
 
+    #[error("could not write the recording {path:?}: {source}")]
+    Encode {
+        path: PathBuf,
+        #[source]
+        source: Box<rerun::external::re_log_encoding::EncodeError>,
+    },
+
     #[error("rerun: {0}")]
     Rerun(Box<rerun::RecordingStreamError>),
 

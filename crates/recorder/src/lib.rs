@@ -12,6 +12,7 @@ mod error;
 pub mod geometry;
 pub mod paths;
 mod recorder;
+mod rrd_file;
 mod sink;
 mod steps;
 pub mod style;

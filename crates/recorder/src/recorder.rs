@@ -14,6 +14,7 @@ use rerun::{
 use crate::blueprint::Contents;
 use crate::emit::{Columns, Emitter};
 use crate::geometry;
+use crate::rrd_file::RrdFile;
 use crate::sink::{self, Sink};
 use crate::steps::{self, StepLogger, Steps};
 use crate::style::{self, Rgba};
@@ -28,8 +29,8 @@ const OUTLINE_SEGMENTS: usize = 48;
 const ORDER_GRID: f32 = 5.0;
 
 /// A `Save` recording being written under its temporary name.
-#[derive(Debug)]
 struct PendingFile {
+    rrd: RrdFile,
     partial: PathBuf,
     path: PathBuf,
 }
@@ -95,10 +96,22 @@ impl Recorder {
             }
             Sink::Save(path) => {
                 let partial = sink::partial_path(path)?;
-                let rec = builder.batcher_config(file_batching()).save(&partial)?;
+                let (rrd, file_sink) = RrdFile::create(&partial)?;
+                let rec = match builder.batcher_config(file_batching()).buffered() {
+                    Ok(rec) => rec,
+                    Err(err) => {
+                        drop(file_sink);
+                        rrd.abandon();
+                        let _ = std::fs::remove_file(&partial);
+                        return Err(err.into());
+                    }
+                };
+                // The header and the stream's first messages (store info, properties) go to the file.
+                rec.set_sink(file_sink);
                 (
                     rec,
                     Some(PendingFile {
+                        rrd,
                         partial,
                         path: path.clone(),
                     }),
@@ -141,8 +154,9 @@ impl Recorder {
             Ok(steps) => steps,
             Err(err) => {
                 // No recorder to drop yet: its partial file is removed here.
-                if let Some(file) = &pending {
+                if let Some(file) = pending {
                     rec.disconnect();
+                    file.rrd.abandon();
                     let _ = std::fs::remove_file(&file.partial);
                 }
                 return Err(err);
@@ -486,24 +500,12 @@ impl Recorder {
         let Some(file) = self.pending.take() else {
             return Ok(None);
         };
-        // Drops the file sink, which writes the footer and closes the file.
-        self.rec.finalize_deferred_sinks();
-        // The sink reports a failed footer write only to its log: an empty file is refused, and the data is
-        // made durable before the rename publishes it.
-        let synced = std::fs::File::open(&file.partial).and_then(|f| {
-            f.sync_all()?;
-            match f.metadata()?.len() {
-                0 => Err(std::io::Error::other("the recording is empty")),
-                _ => Ok(()),
-            }
-        });
-        if let Err(source) = synced {
+        // Every message is encoded (the stream was flushed); the stream lets go of the file's sink, then the
+        // footer is written and the file synced, before the rename publishes it.
+        self.rec.disconnect();
+        if let Err(err) = file.rrd.finish() {
             let _ = std::fs::remove_file(&file.partial);
-            return Err(RecorderError::Io {
-                action: "complete the recording",
-                path: file.partial,
-                source,
-            });
+            return Err(err);
         }
         if let Err(source) = std::fs::rename(&file.partial, &file.path) {
             // Best effort: the partial file is useless now; the rename error is what matters.
@@ -600,6 +602,7 @@ impl Drop for Recorder {
             // The steps' thread first, so that nothing is written after the file is gone.
             let _ = self.steps.stop();
             self.rec.disconnect();
+            file.rrd.abandon();
             // Nothing to report to from a destructor; a leftover `.partial` file is harmless and named as such.
             let _ = std::fs::remove_file(&file.partial);
         }

@@ -319,8 +319,21 @@ fn a_dropped_recorder_leaves_no_file() {
 fn saving_into_a_missing_directory_is_an_error() {
     let dir = tempfile::tempdir().expect("tempdir");
     let path = dir.path().join("no/such/dir/run.rrd");
-    let result = Recorder::open("ekfslam_test", "x", &Sink::Save(path));
-    assert!(matches!(result, Err(RecorderError::Rerun(_))));
+    let result = Recorder::open("ekfslam_test", "x", &Sink::Save(path.clone()));
+    match result {
+        Err(RecorderError::Io {
+            action, path: p, ..
+        }) => {
+            assert_eq!(action, "create the recording");
+            assert_eq!(
+                p.parent(),
+                path.parent(),
+                "names the file it could not create: {p:?}"
+            );
+        }
+        Err(other) => panic!("expected an I/O error naming the file, got {other}"),
+        Ok(_) => panic!("opened a recording in a missing directory"),
+    }
 }
 
 fn memory_chunks(recorder: Recorder, storage: &rerun::sink::MemorySinkStorage) -> Vec<Chunk> {

@@ -137,18 +137,46 @@ fn write(
     if let Some(err) = failed {
         return Err(encode_error(path, err));
     }
-    encoder.finish().map_err(|e| encode_error(path, e))?;
-    let buffered = encoder.into_inner().map_err(|e| encode_error(path, e))?;
     let io = |action, source| RecorderError::Io {
         action,
         path: path.to_owned(),
         source,
     };
-    let file = buffered
-        .into_inner()
-        .map_err(|e| io("write the recording", e.into_error()))?;
+    // Every message is written to the file now (usually the stream's flush already did): it goes to the disk
+    // while the footer is built, which takes longer, so that the last sync has only the footer left to wait for.
+    encoder.flush_blocking().map_err(|e| match e {
+        EncodeError::Write(source) => io("write the recording", source),
+        other => encode_error(path, other),
+    })?;
+    let early_sync = std::thread::Builder::new()
+        .name("ekfslam_rrd_sync".into())
+        .spawn({
+            let path = path.to_owned();
+            move || {
+                (std::fs::OpenOptions::new().write(true).open(&path)).and_then(|f| f.sync_data())
+            }
+        });
+    let completed = complete(encoder, path);
+    // A sync thread that could not start leaves it all to the last sync.
+    let synced = early_sync.map_or(Ok(()), |sync| {
+        sync.join()
+            .unwrap_or_else(|_| Err(std::io::Error::other("the sync thread panicked")))
+    });
+    let file = completed?;
+    synced.map_err(|e| io("sync the recording", e))?;
     // Durable before the caller's rename publishes it.
     file.sync_all().map_err(|e| io("sync the recording", e))
+}
+
+/// Writes the footer and the buffer's rest; the file, not yet synced.
+fn complete(mut encoder: FileEncoder, path: &Path) -> Result<File, RecorderError> {
+    encoder.finish().map_err(|e| encode_error(path, e))?;
+    let buffered = encoder.into_inner().map_err(|e| encode_error(path, e))?;
+    buffered.into_inner().map_err(|e| RecorderError::Io {
+        action: "write the recording",
+        path: path.to_owned(),
+        source: e.into_error(),
+    })
 }
 
 fn encode_error(path: &Path, source: EncodeError) -> RecorderError {

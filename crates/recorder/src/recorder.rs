@@ -500,9 +500,8 @@ impl Recorder {
         let Some(file) = self.pending.take() else {
             return Ok(None);
         };
-        // Every message is encoded (the stream was flushed); the stream lets go of the file's sink, then the
-        // footer is written and the file synced, before the rename publishes it.
-        self.rec.disconnect();
+        // Every message is encoded (the stream was flushed): the footer is written and the file synced, before
+        // the rename publishes it.
         if let Err(err) = file.rrd.finish() {
             let _ = std::fs::remove_file(&file.partial);
             return Err(err);

@@ -33,18 +33,31 @@ enum Command {
     Send(LogMsg),
     /// Answered once every message sent before is encoded and the buffer written to the file.
     Flush(SyncSender<Result<(), String>>),
+    /// The recording is over: complete the file (or, abandoned, only close it).
+    End,
 }
 
-/// The recorder's handle on the file: finishes (or abandons) it once the stream has let go of the sink.
+/// The recorder's handle on the file: finishes (or abandons) it, without waiting for the stream to let go of
+/// the sink (swapping a stream's sink costs a millisecond of thread round trips).
 pub(crate) struct RrdFile {
     writer: JoinHandle<Result<(), RecorderError>>,
-    /// Set before the sink is dropped: the writer then stops without a footer.
-    abandoned: Arc<AtomicBool>,
+    queue: SyncSender<Command>,
+    flags: Arc<Flags>,
 }
 
-/// What the recording stream sends its messages to; dropping it ends the writer's queue.
+#[derive(Default)]
+struct Flags {
+    /// The writer is told to stop without a footer.
+    abandoned: AtomicBool,
+    /// The writer was told to stop: the sink's later flushes (the stream's, as it is dropped) have nothing
+    /// to do.
+    ended: AtomicBool,
+}
+
+/// What the recording stream sends its messages to.
 struct RrdFileSink {
     queue: Mutex<SyncSender<Command>>,
+    flags: Arc<Flags>,
 }
 
 impl RrdFile {
@@ -64,40 +77,51 @@ impl RrdFile {
         )
         .map_err(|source| encode_error(path, source))?;
         let (queue, commands) = std::sync::mpsc::sync_channel(QUEUE);
-        let abandoned = Arc::new(AtomicBool::new(false));
+        let flags = Arc::new(Flags::default());
         let writer = {
             let path = path.to_owned();
-            let abandoned = Arc::clone(&abandoned);
+            let flags = Arc::clone(&flags);
             std::thread::Builder::new()
                 .name("ekfslam_rrd_writer".into())
-                .spawn(move || write(encoder, &commands, &abandoned, &path))
+                .spawn(move || write(encoder, &commands, &flags.abandoned, &path))
                 .map_err(|e| {
                     RecorderError::Worker(format!("could not start the file writer: {e}"))
                 })?
         };
         let sink = RrdFileSink {
-            queue: Mutex::new(queue),
+            queue: Mutex::new(queue.clone()),
+            flags: Arc::clone(&flags),
         };
-        Ok((Self { writer, abandoned }, Box::new(sink)))
+        let file = Self {
+            writer,
+            queue,
+            flags,
+        };
+        Ok((file, Box::new(sink)))
     }
 
-    /// Waits for the writer, which writes the footer (the manifest of every chunk), flushes and syncs the
-    /// file once the sink is dropped (the stream disconnected).
+    /// Completes the file: the writer writes the footer (the manifest of every chunk), flushes and syncs the
+    /// file. Call it once the stream has been flushed: what the stream sends afterwards is dropped.
     pub fn finish(self) -> Result<(), RecorderError> {
-        self.writer
-            .join()
+        self.end()
             .unwrap_or_else(|_| Err(RecorderError::Worker("the file writer panicked".into())))
     }
 
-    /// Waits for the writer without a footer (an abandoned recording, whose file is deleted); call it once
-    /// the sink is dropped.
+    /// Closes the file without a footer (an abandoned recording, whose file is deleted).
     pub fn abandon(self) {
-        self.abandoned.store(true, Ordering::SeqCst);
-        let _ = self.writer.join();
+        self.flags.abandoned.store(true, Ordering::SeqCst);
+        let _ = self.end();
+    }
+
+    fn end(self) -> std::thread::Result<Result<(), RecorderError>> {
+        self.flags.ended.store(true, Ordering::SeqCst);
+        // Fails only if the writer is gone (it panicked): the join says so.
+        let _ = self.queue.send(Command::End);
+        self.writer.join()
     }
 }
 
-/// The writer thread: encodes what comes until the sink is dropped, then completes the file. After an error
+/// The writer thread: encodes what comes until told to end, then completes the file. After an error
 /// it keeps draining the queue (so that `send` never blocks on a dead writer) and answers flushes with it.
 fn write(
     encoder: FileEncoder,
@@ -124,6 +148,7 @@ fn write(
                 };
                 let _ = done.send(result);
             }
+            Command::End => break,
         }
     }
     let Some(mut encoder) = encoder.take() else {
@@ -201,6 +226,9 @@ impl LogSink for RrdFileSink {
             Err(_) => false,
         };
         if !sent {
+            if self.flags.ended.load(Ordering::SeqCst) {
+                return Ok(());
+            }
             return Err(SinkFlushError::failed(
                 "the recording's file writer has stopped",
             ));
@@ -255,6 +283,31 @@ mod tests {
         drop(sink);
         file.finish().expect("finish");
         assert_eq!(std::fs::read(&path).expect("read"), empty_stream(true));
+    }
+
+    /// The stream flushes its sink as it is dropped, after `finish`: that must not be an error (Rerun would
+    /// log it), and what it sends then goes nowhere.
+    #[test]
+    fn after_finish_the_sink_flushes_quietly_and_drops_messages() {
+        let dir = tempfile::tempdir().expect("tempdir");
+        let path = dir.path().join("run.rrd");
+        let (file, sink) = RrdFile::create(&path).expect("create");
+        file.finish().expect("finish");
+        let finished = std::fs::read(&path).expect("read");
+        let (rec, storage) = rerun::RecordingStreamBuilder::new("ekfslam_test")
+            .memory()
+            .expect("memory stream");
+        rec.flush_blocking().expect("flush");
+        let late = storage.take();
+        assert!(!late.is_empty(), "a message to send late");
+        for msg in late {
+            sink.send(msg);
+        }
+        sink.flush_blocking(Duration::from_secs(5))
+            .expect("a quiet flush");
+        drop(sink);
+        assert_eq!(std::fs::read(&path).expect("read"), finished);
+        assert_eq!(finished, empty_stream(true));
     }
 
     #[test]

@@ -1164,8 +1164,9 @@ mod tests {
 
     /// Nothing in the filter reads Sigma above the diagonal of its storage: a filter whose entries above the
     /// diagonal are spoiled (NaN) after every call gives the bits of one left alone, in both update modes and
-    /// covariance forms, with landmarks initialised with cross-covariance or a prior, and with association
-    /// without ids (which also deletes landmarks), through predictions, new landmarks and re-observations.
+    /// covariance forms, with landmarks initialised with cross-covariance or a prior, with iterated (IEKF)
+    /// updates, and with association without ids, where a landmark that vanishes is deleted; through
+    /// predictions, new landmarks and re-observations.
     #[test]
     fn nothing_reads_above_the_diagonal() {
         let spoil = |f: &mut EkfSlam| {
@@ -1189,6 +1190,7 @@ mod tests {
                 fov: std::f64::consts::TAU,
             },
         });
+        // (mode, form, initialisation, association, iterated)
         let mut cases = Vec::new();
         for mode in [UpdateMode::Sequential, UpdateMode::Batch] {
             for form in [CovarianceUpdate::Standard, CovarianceUpdate::Joseph] {
@@ -1196,7 +1198,7 @@ mod tests {
                     LandmarkInit::CrossCovariance,
                     LandmarkInit::Prior { variance: 50.0 },
                 ] {
-                    cases.push((mode, form, init, crate::Association::KnownIds));
+                    cases.push((mode, form, init, crate::Association::KnownIds, false));
                 }
             }
         }
@@ -1205,8 +1207,18 @@ mod tests {
             CovarianceUpdate::Joseph,
             LandmarkInit::CrossCovariance,
             anonymous,
+            false,
         ));
-        for (mode, form, init, association) in cases {
+        for mode in [UpdateMode::Sequential, UpdateMode::Batch] {
+            let (form, init) = (CovarianceUpdate::Joseph, LandmarkInit::CrossCovariance);
+            cases.push((mode, form, init, crate::Association::KnownIds, true));
+        }
+        let rule = IterationRule {
+            tolerance: 1e-9,
+            max_iterations: 5,
+        };
+        for (mode, form, init, association, iterated) in cases {
+            let without_ids = association != crate::Association::KnownIds;
             let mut config = FilterConfig::new(MotionNoise::VelocityAlpha([
                 0.01, 0.002, 0.002, 0.01, 0.001, 0.001,
             ]));
@@ -1225,7 +1237,8 @@ mod tests {
                 let a = id as Real * 0.8;
                 Vector2::new(4.0 * a.cos(), 4.0 * a.sin())
             };
-            for step in 0..12u64 {
+            let mut deleted = false;
+            for step in 0..20u64 {
                 let u = Control::Velocity {
                     v: 0.4,
                     omega: 0.3,
@@ -1235,7 +1248,10 @@ mod tests {
                 spoiled.predict(&u).unwrap();
                 spoil(&mut spoiled);
                 let pose = clean.pose();
+                // without ids, landmark 1 vanishes from the world (still in view) after step 5
+                let seen = |id: u64| !(without_ids && id == 1 && step > 5);
                 let obs: Vec<Observation> = (1..=(2 + step / 2).min(8))
+                    .filter(|&id| seen(id))
                     .map(|id| {
                         let z = models::predict_measurement(
                             &Measurement::RangeBearing {
@@ -1256,9 +1272,16 @@ mod tests {
                         }
                     })
                     .collect();
-                clean.update(&obs).unwrap();
-                spoiled.update(&obs).unwrap();
-                let what = format!("{mode:?} {form:?} {init:?} step {step}");
+                let mapped = clean.landmark_ids().len();
+                if iterated {
+                    clean.update_iterated(&obs, rule).unwrap();
+                    spoiled.update_iterated(&obs, rule).unwrap();
+                } else {
+                    clean.update(&obs).unwrap();
+                    spoiled.update(&obs).unwrap();
+                }
+                deleted |= clean.landmark_ids().len() < mapped;
+                let what = format!("{mode:?} {form:?} {init:?} iterated {iterated} step {step}");
                 assert_eq!(
                     bits(spoiled.cov().as_slice()),
                     bits(clean.cov().as_slice()),
@@ -1279,6 +1302,10 @@ mod tests {
             assert!(
                 clean.landmark_ids().len() >= 6,
                 "the test maps its landmarks"
+            );
+            assert_eq!(
+                deleted, without_ids,
+                "a landmark is deleted exactly when associating without ids"
             );
         }
     }

@@ -24,11 +24,12 @@ pub(crate) struct SymmetricLower {
     spare: Mutex<Option<DMatrix<Real>>>,
 }
 
+/// A clone starts without the whole matrix (built again if asked for): copying it would double the clone's cost.
 impl Clone for SymmetricLower {
     fn clone(&self) -> Self {
         Self {
             lower: self.lower.clone(),
-            full: self.full.clone(),
+            full: OnceLock::new(),
             spare: Mutex::new(None),
         }
     }
@@ -185,7 +186,7 @@ mod tests {
         m.lower_mut()[(3, 1)] = 42.0;
         assert_eq!(m.full()[(1, 3)], 42.0);
         assert_eq!(m.full()[(3, 1)], 42.0);
-        // in the storage of the matrix before, which a change of size does not reuse
+        // after a change of size the storage of the matrix before does not fit: a new one
         m.lower_mut().resize_mut(5, 5, 1.0);
         assert_eq!(m.full().shape(), (5, 5));
         assert_eq!(m.full()[(4, 1)], 1.0);

@@ -78,6 +78,8 @@ impl MapFactor {
         Some(Self {
             update,
             ids: ids.to_vec(),
+            // L's upper triangle is left as it was in `cov` (unspecified there): every reader of `l` reads
+            // only its lower triangle
             l: chol.unpack_dirty(),
             since_refactor: 0,
             followed: false,

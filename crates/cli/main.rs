@@ -406,18 +406,23 @@ fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
 fn run_sweep(args: SweepArgs) -> anyhow::Result<()> {
     let s = args.select;
     let req = sweep::SweepRequest {
-        scenario: s.scenario,
+        study: mc::McRequest {
+            scenario: s.scenario,
+            runs: args.runs,
+            threads: args.threads,
+            seed: s.seed,
+            confidence: args.confidence,
+            steps: s.steps,
+            sets: s.sets,
+            out: None,
+            sink: None,
+            no_record: true,
+            progress: true,
+        },
         params: args.params,
-        runs: args.runs,
-        threads: args.threads,
-        seed: s.seed,
-        confidence: args.confidence,
-        steps: s.steps,
-        sets: s.sets,
         out: args.out,
         point: args.point,
         collect: args.collect,
-        progress: true,
     };
     let outcome = sweep::run(&req)?;
     if let Some(summary) = &outcome.summary {

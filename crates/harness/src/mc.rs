@@ -114,6 +114,7 @@ pub fn run_seed(base: u64, index: usize) -> u64 {
 }
 
 /// What `ekfslam mc` is asked to do.
+#[derive(Clone)]
 pub struct McRequest {
     pub scenario: PathBuf,
     pub runs: usize,

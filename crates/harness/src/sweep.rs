@@ -127,21 +127,16 @@ impl From<SweepError> for AppError {
 
 /// What `ekfslam sweep` is asked to do.
 pub struct SweepRequest {
-    pub scenario: PathBuf,
+    /// The study every point carries out: its `sets` are the `--set` overrides shared by every point (a
+    /// `--param` key wins over a `--set` of the same key); its `out`, `sink` and `no_record` are not used (each
+    /// point's study goes into its own folder of `out`, unrecorded).
+    pub study: McRequest,
     pub params: Vec<Param>,
-    pub runs: usize,
-    pub threads: Option<usize>,
-    pub seed: Option<u64>,
-    pub confidence: f64,
-    pub steps: Option<u64>,
-    /// `--set` overrides shared by every point (a `--param` key wins over a `--set` of the same key).
-    pub sets: Vec<Override>,
     pub out: PathBuf,
     /// Only this point's study (no table).
     pub point: Option<usize>,
     /// No study: the table from the point folders.
     pub collect: bool,
-    pub progress: bool,
 }
 
 /// One point of the grid: its values, in `--param` order.
@@ -237,20 +232,15 @@ fn toml_to_json(text: &str) -> serde_json::Value {
 
 impl SweepRequest {
     fn study(&self, p: &Point) -> McRequest {
-        let mut sets = self.sets.clone();
-        sets.extend(p.values.iter().map(|(k, v)| Override::set(k, v)));
+        let mut study = self.study.clone();
+        study
+            .sets
+            .extend(p.values.iter().map(|(k, v)| Override::set(k, v)));
         McRequest {
-            scenario: self.scenario.clone(),
-            runs: self.runs,
-            threads: self.threads,
-            seed: self.seed,
-            confidence: self.confidence,
-            steps: self.steps,
-            sets,
             out: Some(self.out.join(p.dir_name())),
             sink: None,
             no_record: true,
-            progress: self.progress,
+            ..study
         }
     }
 }
@@ -268,7 +258,7 @@ pub fn run(req: &SweepRequest) -> Result<SweepOutcome, AppError> {
         }
         .into());
     }
-    mc::check_threads(req.threads)?;
+    mc::check_threads(req.study.threads)?;
     // Every point's scenario is checked before any study starts.
     let mut configs = Vec::with_capacity(points.len());
     for p in &points {
@@ -280,7 +270,7 @@ pub fn run(req: &SweepRequest) -> Result<SweepOutcome, AppError> {
         };
         let cfg = app::load_config(&study.scenario, study.seed, study.steps, &study.sets)
             .map_err(|e| point_error(&e))?;
-        mc::check_study(&cfg, req.runs, req.confidence).map_err(|e| point_error(&e))?;
+        mc::check_study(&cfg, req.study.runs, req.study.confidence).map_err(|e| point_error(&e))?;
         configs.push(cfg);
     }
     let selected: Vec<&Point> = match req.point {
@@ -305,8 +295,8 @@ pub fn run(req: &SweepRequest) -> Result<SweepOutcome, AppError> {
     let first = &configs[0];
     let summary = SweepSummary {
         scenario: first.name.clone(),
-        runs: req.runs,
-        confidence: req.confidence,
+        runs: req.study.runs,
+        confidence: req.study.confidence,
         base_seed: first.seed,
         params: req.params.iter().map(|p| p.key.clone()).collect(),
         points: rows,
@@ -337,10 +327,11 @@ fn row_of(req: &SweepRequest, p: &Point, scenario_toml: &str) -> Result<SweepRow
     }
     let s: serde_json::Value = serde_json::from_str(&read("mc_summary.json")?)
         .map_err(|e| missing(format!("mc_summary.json: {e}")))?;
-    if s["runs"] != req.runs || s["confidence"].as_f64() != Some(req.confidence) {
+    let (runs, confidence) = (req.study.runs, req.study.confidence);
+    if s["runs"] != runs || s["confidence"].as_f64() != Some(confidence) {
         return Err(missing(format!(
             "its study has {} runs at confidence {}, not {} at {}",
-            s["runs"], s["confidence"], req.runs, req.confidence
+            s["runs"], s["confidence"], runs, confidence
         ))
         .into());
     }

@@ -15,6 +15,8 @@ struct Entity {
     is_static: bool,
     rows_per_step: BTreeMap<i64, usize>,
     positions_at_last_step: Option<(i64, usize)>,
+    /// The image buffers logged, by step (the correlation image's RGB bytes).
+    images: BTreeMap<i64, Vec<u8>>,
 }
 
 fn decode(path: &std::path::Path) -> BTreeMap<String, Entity> {
@@ -54,6 +56,15 @@ fn decode(path: &std::path::Path) -> BTreeMap<String, Entity> {
             Some((_, col)) => col.times_raw().to_vec(),
             None => Vec::new(),
         };
+        let buffers = rerun::Image::descriptor_buffer().component;
+        for (k, batch) in steps
+            .iter()
+            .zip(chunk.iter_component::<rerun::components::ImageBuffer>(buffers))
+        {
+            if let Some(image) = batch.first() {
+                e.images.insert(*k, image.0.0.to_vec());
+            }
+        }
         for (i, k) in steps.iter().enumerate() {
             *e.rows_per_step.entry(*k).or_default() += 1;
             match counts.get(i) {
@@ -109,6 +120,29 @@ fn recording_has_the_layout_and_one_pose_per_step() {
         entities.contains_key(paths::CORRELATION),
         "no correlation image in {names:?}"
     );
+    // The image is built from Σ's one triangle, mirrored: symmetric, with ρ = 1 (red) on the diagonal.
+    let (_, rgb) = entities[paths::CORRELATION]
+        .images
+        .last_key_value()
+        .expect("a correlation image");
+    let n = (rgb.len() / 3).isqrt();
+    assert_eq!(n * n * 3, rgb.len(), "a square RGB image");
+    assert!(n > 3, "the image covers the mapped landmarks (n = {n})");
+    let pixel = |i: usize, j: usize| &rgb[3 * (i * n + j)..3 * (i * n + j) + 3];
+    for i in 0..n {
+        assert_eq!(
+            pixel(i, i),
+            ekfslam_harness::recorder::correlation_color(1.0),
+            "diagonal {i}"
+        );
+        for j in 0..i {
+            assert_eq!(
+                pixel(i, j),
+                pixel(j, i),
+                "pixel ({i}, {j}) against ({j}, {i})"
+            );
+        }
+    }
     let est = &entities[paths::ROBOT_EST];
     let steps: Vec<i64> = (0..=40).collect();
     assert_eq!(

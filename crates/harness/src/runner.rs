@@ -247,7 +247,8 @@ fn log_frame(
         nis: row.nis,
         nis_bounds: row.nis.map(|_| bounds.of(row.nis_dof)),
         covariance: if with_correlation {
-            Some(filter.cov())
+            // The image reads one triangle: the whole Σ need not be built for it.
+            Some(filter.cov_lower())
         } else {
             None
         },

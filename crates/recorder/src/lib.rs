@@ -23,7 +23,7 @@ pub use error::RecorderError;
 pub use geometry::ELLIPSE_SCALE_95;
 pub use recorder::Recorder;
 pub use sink::{Sink, find_viewer};
-pub use style::correlation_image;
+pub use style::{correlation_color, correlation_image};
 
 /// The scalar type of all plain data handed to the recorder.
 pub type Real = f64;
@@ -149,7 +149,8 @@ pub struct StepFrame<'a> {
     /// Stacked NIS of the step's corrections and its χ² bounds.
     pub nis: Option<Real>,
     pub nis_bounds: Option<(Real, Real)>,
-    /// Full state covariance; when `Some`, its correlation matrix is logged as an image. An n×n image per step
+    /// State covariance, of which only the lower triangle (diagonal included) is read; when `Some`, its
+    /// correlation matrix is logged as an image. An n×n image per step
     /// is large (n = 203 for 100 landmarks: 124 kB), so pass it every few steps on long runs.
     pub covariance: Option<&'a nalgebra::DMatrix<Real>>,
     pub events: &'a [Event],

@@ -148,6 +148,10 @@ pub fn correlation_color(rho: Real) -> [u8; 3] {
 /// The correlation matrix ρᵢⱼ = Σᵢⱼ / √(Σᵢᵢ Σⱼⱼ) of a covariance, as a row-major RGB image (row i at the top)
 /// with its `[width, height]`.
 ///
+/// Only the lower triangle of `cov` (diagonal included) is read, and mirrored: the filter keeps Σ by that
+/// triangle, and building the whole matrix for an image would cost several passes over it. For a symmetric
+/// matrix the image is the same bit for bit (`si · sj` and `sj · si` round alike).
+///
 /// Correlation rather than covariance, because its scale is fixed: the checkerboard of an EKF-SLAM map (x with
 /// x, y with y strongly correlated) shows whatever the units and uncertainties.
 pub fn correlation_image(cov: &DMatrix<Real>) -> Result<(Vec<u8>, [u32; 2]), RecorderError> {
@@ -165,8 +169,9 @@ pub fn correlation_image(cov: &DMatrix<Real>) -> Result<(Vec<u8>, [u32; 2]), Rec
     let mut rgb = Vec::with_capacity(rows * cols * 3);
     for i in 0..rows {
         for j in 0..cols {
+            let lower = if i >= j { cov[(i, j)] } else { cov[(j, i)] };
             let rho = match (std_dev[i], std_dev[j]) {
-                (Some(si), Some(sj)) => Some(cov[(i, j)] / (si * sj)).filter(|r| r.is_finite()),
+                (Some(si), Some(sj)) => Some(lower / (si * sj)).filter(|r| r.is_finite()),
                 _ => None,
             };
             rgb.extend_from_slice(&rho.map_or(CORR_UNDEFINED, correlation_color));
@@ -187,6 +192,19 @@ mod tests {
         assert_eq!(correlation_color(7.0), correlation_color(1.0));
         // Halfway to red.
         assert_eq!(correlation_color(0.5), [213, 136, 145]);
+    }
+
+    #[test]
+    fn the_image_reads_only_the_lower_triangle() {
+        // A symmetric matrix with correlations of both signs, and the same with NaN above the diagonal.
+        let n = 7;
+        let a = DMatrix::from_fn(n, n, |i, j| ((i * 5 + j * 3) % 7) as Real - 2.5);
+        let cov = &a * a.transpose() + DMatrix::identity(n, n);
+        let spoiled = DMatrix::from_fn(n, n, |i, j| if i < j { Real::NAN } else { cov[(i, j)] });
+        let (full, _) = correlation_image(&cov).expect("square");
+        let (lower, _) = correlation_image(&spoiled).expect("square");
+        assert_eq!(full, lower);
+        assert!(full.chunks(3).any(|p| p != CORR_UNDEFINED));
     }
 
     #[test]

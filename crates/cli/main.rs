@@ -107,16 +107,8 @@ struct McArgs {
     out: Option<PathBuf>,
     #[command(flatten)]
     report: ReportArgs,
-    /// Number of independent runs M (seeds derived from the base seed and the run index), at most 1000000.
-    #[arg(long, default_value_t = 50,
-          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=mc::MAX_RUNS as u64))]
-    runs: usize,
-    /// Worker threads (default: one per core), at most 1024. Results are bit-identical for any value.
-    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=mc::MAX_THREADS as u64))]
-    threads: Option<usize>,
-    /// Confidence of the two-sided χ² bounds, in (0.5, 1).
-    #[arg(long, default_value_t = 0.95)]
-    confidence: f64,
+    #[command(flatten)]
+    study: StudyArgs,
     /// Exit with code 1 when the overall verdict is not `consistent`.
     #[arg(long)]
     check: bool,
@@ -129,6 +121,48 @@ struct McArgs {
     viewer: ViewerArgs,
 }
 
+/// The size and verdict settings of a Monte-Carlo study: shared by `mc` and `sweep` (one study per point).
+#[derive(Args)]
+struct StudyArgs {
+    /// Number of independent runs M (seeds derived from the base seed and the run index), at most 1000000; a
+    /// sweep runs this many per point.
+    #[arg(long, default_value_t = 50,
+          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=mc::MAX_RUNS as u64))]
+    runs: usize,
+    /// Worker threads (default: one per core), at most 1024. Results are bit-identical for any value.
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=mc::MAX_THREADS as u64))]
+    threads: Option<usize>,
+    /// Confidence of the two-sided χ² bounds, in (0.5, 1).
+    #[arg(long, default_value_t = 0.95)]
+    confidence: f64,
+}
+
+impl StudyArgs {
+    /// The study of `select` these settings ask for, written into `out` and recorded to `sink` unless `no_record`;
+    /// its progress is drawn on stderr only when stderr is a terminal.
+    fn request(
+        self,
+        select: ScenarioSelect,
+        out: Option<PathBuf>,
+        sink: Option<Sink>,
+        no_record: bool,
+    ) -> mc::McRequest {
+        mc::McRequest {
+            scenario: select.scenario,
+            runs: self.runs,
+            threads: self.threads,
+            seed: select.seed,
+            confidence: self.confidence,
+            steps: select.steps,
+            sets: select.sets,
+            out,
+            sink,
+            no_record,
+            progress: true,
+        }
+    }
+}
+
 #[derive(Args)]
 struct SweepArgs {
     #[command(flatten)]
@@ -137,16 +171,8 @@ struct SweepArgs {
     /// `--param sensor.sigma_bearing_deg=0.5,1,2,4`. Repeatable; the first varies slowest.
     #[arg(long = "param", value_name = "KEY=V1,V2,…", required = true)]
     params: Vec<sweep::Param>,
-    /// Runs per point (as `mc --runs`).
-    #[arg(long, default_value_t = 50,
-          value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=mc::MAX_RUNS as u64))]
-    runs: usize,
-    /// Worker threads (default: one per core). Results are bit-identical for any value.
-    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=mc::MAX_THREADS as u64))]
-    threads: Option<usize>,
-    /// Confidence of the two-sided χ² bounds, in (0.5, 1).
-    #[arg(long, default_value_t = 0.95)]
-    confidence: f64,
+    #[command(flatten)]
+    study: StudyArgs,
     /// The sweep's folder: point_XXX/ (each an `mc --out` folder), sweep.csv, sweep.json.
     #[arg(long, value_name = "DIR")]
     out: PathBuf,
@@ -370,21 +396,10 @@ fn calibrate(args: CalibrateArgs) -> anyhow::Result<()> {
 }
 
 fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
-    let s = args.select;
-    let req = mc::McRequest {
-        scenario: s.scenario,
-        runs: args.runs,
-        threads: args.threads,
-        seed: s.seed,
-        confidence: args.confidence,
-        steps: s.steps,
-        sets: s.sets,
-        out: args.out,
-        sink: args.viewer.sink(),
-        no_record: args.viewer.no_record,
-        // Drawn on stderr only when stderr is a terminal.
-        progress: true,
-    };
+    let sink = args.viewer.sink();
+    let req = args
+        .study
+        .request(args.select, args.out, sink, args.viewer.no_record);
     if let Some(shard) = args.shard {
         let o = mc::shard::run_shard(&req, shard)?;
         outln!(
@@ -404,21 +419,8 @@ fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
 }
 
 fn run_sweep(args: SweepArgs) -> anyhow::Result<()> {
-    let s = args.select;
     let req = sweep::SweepRequest {
-        study: mc::McRequest {
-            scenario: s.scenario,
-            runs: args.runs,
-            threads: args.threads,
-            seed: s.seed,
-            confidence: args.confidence,
-            steps: s.steps,
-            sets: s.sets,
-            out: None,
-            sink: None,
-            no_record: true,
-            progress: true,
-        },
+        study: args.study.request(args.select, None, None, true),
         params: args.params,
         out: args.out,
         point: args.point,

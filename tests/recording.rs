@@ -120,7 +120,8 @@ fn recording_has_the_layout_and_one_pose_per_step() {
         entities.contains_key(paths::CORRELATION),
         "no correlation image in {names:?}"
     );
-    // The image is built from Σ's one triangle, mirrored: symmetric, with ρ = 1 (red) on the diagonal.
+    // The image is built from Σ's one triangle and mirrored: symmetric (the mirror is there), with ρ = 1 (red) on
+    // the diagonal. That the right triangle is read is `style.rs`'s unit test (the other one spoiled with NaN).
     let (_, rgb) = entities[paths::CORRELATION]
         .images
         .last_key_value()

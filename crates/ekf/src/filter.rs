@@ -321,8 +321,9 @@ impl EkfSlam {
     }
 
     /// Sigma, whole. The filter keeps only its lower triangle, so the first call after a change builds it: a copy
-    /// and a mirror, O(N^2), memory for a second matrix while it is kept. What needs only blocks of Sigma reads
-    /// them cheaper through [`Self::pose_cov`] and [`Self::landmark`].
+    /// and a mirror, O(N^2). From the first call on, the filter holds a second matrix of Sigma's size for the
+    /// rest of its life (each later build reuses it, so that none pays page faults again). What needs only
+    /// blocks of Sigma reads them cheaper through [`Self::pose_cov`], [`Self::landmark`] and [`Self::cov_lower`].
     pub fn cov(&self) -> &DMatrix<Real> {
         self.cov.full()
     }

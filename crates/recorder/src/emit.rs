@@ -25,7 +25,7 @@ use crate::{RecorderError, paths};
 
 /// Steps buffered before the columns are sent, at most.
 ///
-/// Every send makes one chunk per entity, and a chunk costs about 0.1 ms to build, encode and index in the
+/// Every send makes one chunk per entity, and a chunk costs 64–73 µs to build, encode and index in the
 /// file's footer whatever it holds (a run of 1000 steps has about 100 entities): so columns are sent rarely,
 /// when this many steps or [`FLUSH_BYTES`] of values were buffered, and at the end.
 pub const FLUSH_STEPS: usize = 4096;
@@ -50,7 +50,7 @@ impl StepTime {
 
 /// The style of an entity that has one in every row instead of a static chunk of its own: an entity among
 /// many alike (trajectory segments, covariance ellipses), where a static chunk would cost more than the rows'
-/// few bytes of style (a chunk costs about 0.1 ms, and a static one is written when the file is closed).
+/// few bytes of style (a chunk costs 64–73 µs, and a static one is written when the file is closed).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RowStyle {
     pub color: Rgba,

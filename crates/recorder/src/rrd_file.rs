@@ -193,8 +193,12 @@ fn write(
     file.sync_all().map_err(|e| io("sync the recording", e))
 }
 
-/// Writes the footer and the buffer's rest; the file, not yet synced.
-fn complete(mut encoder: FileEncoder, path: &Path) -> Result<File, RecorderError> {
+/// Writes the footer and the buffer's rest; the file, not yet synced. Generic in the writer so that a test can
+/// make the footer's write fail alone.
+fn complete<W: std::io::Write>(
+    mut encoder: Encoder<BufWriter<W>>,
+    path: &Path,
+) -> Result<W, RecorderError> {
     encoder.finish().map_err(|e| encode_error(path, e))?;
     let buffered = encoder.into_inner().map_err(|e| encode_error(path, e))?;
     buffered.into_inner().map_err(|e| RecorderError::Io {
@@ -320,14 +324,57 @@ mod tests {
         assert_eq!(std::fs::read(&path).expect("read"), empty_stream(false));
     }
 
-    /// Issue 16: Rerun's `FileSink` only logs a failed footer write, and the recorder published the file.
-    #[cfg(target_os = "linux")]
+    /// A writer with room for `room` bytes; every write beyond fails as a full disk does.
+    struct Cramped {
+        room: usize,
+    }
+
+    impl std::io::Write for Cramped {
+        fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+            if buf.len() > self.room {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::StorageFull,
+                    "no room left",
+                ));
+            }
+            self.room -= buf.len();
+            Ok(buf.len())
+        }
+
+        fn flush(&mut self) -> std::io::Result<()> {
+            Ok(())
+        }
+    }
+
+    /// Issue 16: Rerun's `FileSink` only logs a failed footer write, and the recorder published the file. Room
+    /// for the header alone: the body's flush succeeds, and only the footer's write can fail.
     #[test]
     fn a_failed_write_of_the_footer_is_an_error() {
-        let full = Path::new("/dev/full");
-        if !full.exists() {
-            return;
+        let room = empty_stream(false).len();
+        let mut encoder = Encoder::new_eager(
+            CrateVersion::LOCAL,
+            EncodingOptions::PROTOBUF_COMPRESSED,
+            BufWriter::new(Cramped { room }),
+        )
+        .expect("encoder");
+        encoder.flush_blocking().expect("the header fits");
+        let path = Path::new("run.rrd");
+        match complete(encoder, path) {
+            Err(RecorderError::Encode { path: p, .. } | RecorderError::Io { path: p, .. }) => {
+                assert_eq!(p, path);
+            }
+            Err(other) => panic!("expected a write error, got {other:?}"),
+            Ok(w) => panic!("the footer was written into {} bytes", w.room),
         }
+    }
+
+    /// The same through the whole file sink, on a device that is always full: the header is still buffered when
+    /// `finish` runs, so the body's last flush fails.
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_failed_write_when_the_file_is_finished_is_an_error() {
+        let full = Path::new("/dev/full");
+        assert!(full.exists(), "Linux has /dev/full");
         let (file, sink) = RrdFile::create(full).expect("open /dev/full");
         drop(sink);
         match file.finish() {

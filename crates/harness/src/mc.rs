@@ -40,8 +40,9 @@ mod steps;
 use exact::ExactSum;
 pub use steps::{EXACT_QUANTILE_BUDGET, QuantileMode, SKETCH_RELATIVE_ACCURACY, StepTable};
 
-/// Runs carried out (in parallel) and reduced together: the memory of a study is that of this many runs at most.
-/// A constant, not the thread count, so that the reduction order does not depend on the machine.
+/// Runs carried out (in parallel) and reduced together: the memory of a study is that of twice this many runs at
+/// most (one block reduced while the next is carried out). A constant, not the thread count, so that the
+/// reduction order does not depend on the machine.
 pub const RUN_BLOCK: usize = 64;
 /// Runs drawn faintly behind the means in the recording.
 const FAINT_RUNS: usize = 5;
@@ -659,11 +660,11 @@ fn accumulate(
     let base = s.seed;
     let bar = progress_bar(range.len() as u64, req.progress);
     let mut acc = Accumulation::new(req.runs, s.steps, req.confidence);
-    for start in range.clone().step_by(RUN_BLOCK) {
+    let run_block = |start: usize| -> Result<Vec<RunTrace>, AppError> {
         let end = (start + RUN_BLOCK).min(range.end);
         // Collecting an indexed parallel iterator keeps run-index order, so the reduction below adds the runs in
         // the same order at any thread count (and the sums are exact: the same bits in any order).
-        let block: Vec<RunTrace> = pool.install(|| {
+        pool.install(|| {
             (start..end)
                 .into_par_iter()
                 .map(|i| {
@@ -672,7 +673,9 @@ fn accumulate(
                     t
                 })
                 .collect::<Result<Vec<_>, _>>()
-        })?;
+        })
+    };
+    let mut reduce = |block: Vec<RunTrace>| -> Result<(), AppError> {
         for t in block {
             acc.add(&t);
             if let Some(w) = runs_file.as_mut() {
@@ -685,6 +688,29 @@ fn accumulate(
         if let Some(w) = runs_file.as_mut() {
             w.flush()?;
         }
+        Ok(())
+    };
+    // Block k is reduced on a thread of its own while the pool carries out block k + 1: the workers never wait
+    // for a reduction (it was a tenth of the time between blocks, idle on every worker). The reductions still
+    // come one after another in block order, so the results are the same; two blocks are in memory at most.
+    let mut pending: Option<Vec<RunTrace>> = None;
+    for start in range.clone().step_by(RUN_BLOCK) {
+        let block = match pending.take() {
+            None => run_block(start)?,
+            Some(previous) => {
+                let (reduced, block) = std::thread::scope(|scope| {
+                    let reducing = scope.spawn(|| reduce(previous));
+                    let block = run_block(start);
+                    (reducing.join(), block)
+                });
+                reduced.unwrap_or_else(|panic| std::panic::resume_unwind(panic))?;
+                block?
+            }
+        };
+        pending = Some(block);
+    }
+    if let Some(last) = pending {
+        reduce(last)?;
     }
     bar.finish_and_clear();
     Ok(acc)

@@ -17,6 +17,8 @@
 //! integer bin counts (the same counts as one sketch of all values, unless the values span so many decades that
 //! the sketch collapses its lowest bins — beyond about nine decades at 1 %).
 
+use std::collections::HashMap;
+
 use ekfslam_ekf as ekf;
 use serde::{Deserialize, Serialize};
 use sketches_ddsketch::{Config as SketchConfig, DDSketch};
@@ -243,6 +245,11 @@ impl StepAccumulator {
             stats: Vec::with_capacity(self.cells.len()),
             rmse: Vec::with_capacity(self.cells.len()),
         };
+        // A χ² quantile is an iterative inversion (tens of µs), and consecutive steps mostly share their dof and
+        // run count: computed once per pair, the bounds are the same bits, and the table no longer spends most of
+        // a study's serial time on them.
+        let mut bounds: HashMap<(usize, usize), (f64, f64)> = HashMap::new();
+        let confidence = self.confidence;
         for (i, cell) in self.cells.into_iter().enumerate() {
             let stats = cell.stats.map(|mut c| {
                 if c.runs == 0 {
@@ -251,7 +258,9 @@ impl StepAccumulator {
                         ..StepStat::default()
                     };
                 }
-                let (lo, hi) = ekf::nees::average_bounds(c.dof as f64, c.runs, self.confidence);
+                let (lo, hi) = *bounds
+                    .entry((c.dof, c.runs))
+                    .or_insert_with(|| ekf::nees::average_bounds(c.dof as f64, c.runs, confidence));
                 StepStat {
                     runs: c.runs,
                     missing: c.missing,

@@ -360,8 +360,14 @@ mod tests {
         encoder.flush_blocking().expect("the header fits");
         let path = Path::new("run.rrd");
         match complete(encoder, path) {
-            Err(RecorderError::Encode { path: p, .. } | RecorderError::Io { path: p, .. }) => {
+            Err(RecorderError::Io {
+                action,
+                path: p,
+                source,
+            }) => {
+                assert_eq!(action, "write the recording");
                 assert_eq!(p, path);
+                assert_eq!(source.kind(), std::io::ErrorKind::StorageFull);
             }
             Err(other) => panic!("expected a write error, got {other:?}"),
             Ok(w) => panic!("the footer was written into {} bytes", w.room),

@@ -36,6 +36,31 @@ fn world() -> WorldView {
     }
 }
 
+/// A frame with nothing in it but its time: no truth, the estimate at the origin with a zero covariance, no
+/// landmarks, rays, statistics, covariance or events. Tests set what they need with `..bare_frame(…)`.
+fn bare_frame<'a>(step: u64, time: f64) -> StepFrame<'a> {
+    StepFrame {
+        step,
+        time,
+        true_pose: None,
+        est_pose: [0.0; 3],
+        est_pose_cov: [[0.0; 3]; 3],
+        landmarks: &[],
+        rays: &[],
+        position_error: None,
+        heading_error: None,
+        pose_nees: None,
+        pose_nees_bounds: None,
+        nis: None,
+        nis_bounds: None,
+        covariance: None,
+        events: &[],
+    }
+}
+
+/// A small, valid pose covariance (σ = 0.1 m, 0.03 rad).
+const SMALL_POSE_COV: [[f64; 3]; 3] = [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.001]];
+
 fn est_pose(step: u64) -> [f64; 3] {
     [0.1 * step as f64, -0.05 * step as f64, 0.2 * step as f64]
 }
@@ -358,21 +383,8 @@ fn landmark_ellipses_are_relogged_when_changed_and_cleared_when_gone() {
     ];
     for (step, landmarks) in frames {
         let frame = StepFrame {
-            step,
-            time: step as f64,
-            true_pose: None,
-            est_pose: [0.0; 3],
-            est_pose_cov: [[0.0; 3]; 3],
             landmarks: &landmarks,
-            rays: &[],
-            position_error: None,
-            heading_error: None,
-            pose_nees: None,
-            pose_nees_bounds: None,
-            nis: None,
-            nis_bounds: None,
-            covariance: None,
-            events: &[],
+            ..bare_frame(step, step as f64)
         };
         recorder.log_step(&frame).expect("log step");
     }
@@ -573,23 +585,7 @@ fn comparison_series_share_one_plot_per_statistic() {
 #[test]
 fn invalid_time_and_step_are_errors() {
     let (mut recorder, _storage) = Recorder::memory("ekfslam_test").expect("memory");
-    let frame = StepFrame {
-        step: 0,
-        time: f64::NAN,
-        true_pose: None,
-        est_pose: [0.0; 3],
-        est_pose_cov: [[0.0; 3]; 3],
-        landmarks: &[],
-        rays: &[],
-        position_error: None,
-        heading_error: None,
-        pose_nees: None,
-        pose_nees_bounds: None,
-        nis: None,
-        nis_bounds: None,
-        covariance: None,
-        events: &[],
-    };
+    let frame = bare_frame(0, f64::NAN);
     assert!(matches!(
         recorder.log_step(&frame),
         Err(RecorderError::InvalidTime(_))
@@ -818,21 +814,9 @@ fn log_rays_run(recorder: &mut Recorder, steps: u64, rays: usize) {
             })
             .collect();
         let frame = StepFrame {
-            step,
-            time: 0.1 * step as f64,
-            true_pose: None,
-            est_pose: [0.0; 3],
-            est_pose_cov: [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.001]],
-            landmarks: &[],
+            est_pose_cov: SMALL_POSE_COV,
             rays: &rays,
-            position_error: None,
-            heading_error: None,
-            pose_nees: None,
-            pose_nees_bounds: None,
-            nis: None,
-            nis_bounds: None,
-            covariance: None,
-            events: &[],
+            ..bare_frame(step, 0.1 * step as f64)
         };
         recorder.log_step(&frame).expect("log step");
     }
@@ -881,21 +865,9 @@ fn frames_with_a_large_covariance_are_all_recorded() {
         Recorder::open("ekfslam_test", "large", &Sink::Save(path.clone())).expect("open");
     for step in 0..5 {
         let frame = StepFrame {
-            step,
-            time: step as f64,
-            true_pose: None,
-            est_pose: [0.0; 3],
-            est_pose_cov: [[0.01, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 0.001]],
-            landmarks: &[],
-            rays: &[],
-            position_error: None,
-            heading_error: None,
-            pose_nees: None,
-            pose_nees_bounds: None,
-            nis: None,
-            nis_bounds: None,
+            est_pose_cov: SMALL_POSE_COV,
             covariance: Some(&cov),
-            events: &[],
+            ..bare_frame(step, step as f64)
         };
         file.log_step(&frame).expect("log step");
     }

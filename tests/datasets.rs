@@ -5,9 +5,10 @@ use ekfslam_harness::datasets::{freiburg, utias};
 use ekfslam_harness::ekf::models::arc_to_odometry;
 use ekfslam_harness::ekf::{self, wrap_angle};
 use ekfslam_harness::export;
-use ekfslam_harness::scenario::Override;
+use ekfslam_harness::filter::configured;
+use ekfslam_harness::runner;
+use ekfslam_harness::scenario::{Override, load_config, locate};
 use ekfslam_harness::source::make_source;
-use ekfslam_harness::{app, runner};
 use nalgebra::{DMatrix, DVector};
 
 use crate::util::*;
@@ -120,11 +121,17 @@ fn course_exact_mode_matches_the_equations_for_the_first_steps() {
     let log = freiburg::read_sensor_data(&root().join("scenarios/data/freiburg/sensor_data.dat"))
         .unwrap();
     for steps in [1u64, 2, 4] {
-        let s = app::load_config(&scenario("freiburg"), None, Some(steps), &sets).unwrap();
+        let s = load_config(
+            &scenario("freiburg"),
+            &locate::overrides(None, Some(steps), &sets),
+        )
+        .unwrap();
         let mut source = make_source(&s, 0).unwrap();
-        let r = runner::run(
+        let r = runner::run_filter(
             &s,
             source.as_mut(),
+            &configured(&s),
+            (0, 0),
             runner::RunOptions {
                 max_steps: steps,
                 recorder: None,
@@ -166,8 +173,12 @@ fn square_sets() -> Vec<Override> {
 #[test]
 fn utias_export_reads_back_bit_exact_and_replays_to_the_live_estimate() {
     let dir = tmp();
-    let s = app::load_scenario(&scenario("square"), None, Some(150), &square_sets()).unwrap();
-    let live = export::capture(&ekfslam_harness::lower::lower(&s).unwrap()).unwrap();
+    let s = load_config(
+        &scenario("square"),
+        &locate::overrides(None, Some(150), &square_sets()),
+    )
+    .unwrap();
+    let live = export::capture(&s).unwrap();
     export::write_utias(&live.steps, live.initial_truth, &live.landmarks, dir.path()).unwrap();
     let log = utias::read(dir.path(), export::UTIAS_ROBOT).unwrap();
     // Controls: row k holds step k's control; measurements carry the step's time and raw values.
@@ -202,17 +213,19 @@ fn utias_export_reads_back_bit_exact_and_replays_to_the_live_estimate() {
     let text = format!(
         "name = \"replay\"\nsteps = 100000\n[dataset]\nformat = \"utias\"\ndir = {:?}\nrobot = 1\n[robot]\ninitial_pose = [0.0, 0.0, 0.0]\n[filter]\nalphas = {:?}\nsigma_range = {:?}\nsigma_range_per_m = {:?}\nsigma_bearing_deg = {:?}\ncovariance = \"joseph\"\n",
         dir.path().display().to_string(),
-        s.robot.alphas,
-        s.sensor.sigma_range,
-        s.sensor.sigma_range_per_m,
-        s.sensor.sigma_bearing_deg,
+        s.scenario.robot.alphas,
+        s.scenario.sensor.sigma_range,
+        s.scenario.sensor.sigma_range_per_m,
+        s.scenario.sensor.sigma_bearing_deg,
     );
     let file = write(dir.path(), "replay.toml", &text);
-    let replay_s = app::load_config(&file, None, None, &[]).unwrap();
+    let replay_s = load_config(&file, &[]).unwrap();
     let mut source = make_source(&replay_s, 0).unwrap();
-    let replay = runner::run(
+    let replay = runner::run_filter(
         &replay_s,
         source.as_mut(),
+        &configured(&replay_s),
+        (0, 0),
         runner::RunOptions {
             max_steps: 100000,
             recorder: None,
@@ -245,7 +258,11 @@ fn utias_export_reads_back_bit_exact_and_replays_to_the_live_estimate() {
 #[test]
 fn freiburg_export_reads_back_bit_exact() {
     let dir = tmp();
-    let s = app::load_config(&scenario("square"), None, Some(120), &square_sets()).unwrap();
+    let s = load_config(
+        &scenario("square"),
+        &locate::overrides(None, Some(120), &square_sets()),
+    )
+    .unwrap();
     let live = export::capture(&s).unwrap();
     export::write_freiburg(&live.steps, &live.landmarks, dir.path()).unwrap();
     let log = freiburg::read_sensor_data(&dir.path().join("sensor_data.dat")).unwrap();

@@ -4,10 +4,11 @@
 //! The filter now evaluates the model at its predicted range, so the pooled signed radial error must be zero within
 //! its standard error.
 
-use ekfslam_harness::app;
-use ekfslam_harness::mc::run_seed;
+use ekfslam_harness::filter::configured;
 use ekfslam_harness::runner::{self, RunOptions};
+use ekfslam_harness::scenario::load_config;
 use ekfslam_harness::source::make_source;
+use ekfslam_study::mc::run_seed;
 
 use crate::util::*;
 
@@ -15,15 +16,17 @@ use crate::util::*;
 /// centre of the robot's square path to the true landmark (outwards positive). Runs are independent; the landmarks
 /// of one run are not (they share the robot's errors), hence one value per run.
 fn radial_errors(runs: usize) -> Vec<f64> {
-    let cfg = app::load_config(&scenario("square"), None, None, &[]).unwrap();
+    let cfg = load_config(&scenario("square"), &[]).unwrap();
     let centre = [0.25, 0.25];
     (0..runs)
         .map(|i| {
             let seed = run_seed(1009, i);
             let mut source = make_source(&cfg, seed).unwrap();
-            let r = runner::run(
+            let r = runner::run_filter(
                 &cfg,
                 source.as_mut(),
+                &configured(&cfg),
+                (i, seed),
                 RunOptions {
                     max_steps: cfg.steps,
                     recorder: None,

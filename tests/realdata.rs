@@ -3,8 +3,8 @@
 
 use std::path::Path;
 
-use ekfslam_harness::scenario::Override;
-use ekfslam_harness::{app, calibrate};
+use ekfslam_harness::calibrate;
+use ekfslam_harness::scenario::{Override, load_config, locate};
 
 use crate::util::*;
 
@@ -26,11 +26,9 @@ fn within(what: &str, estimate: f64, truth: f64, se: Option<f64>, k: f64) {
 fn calibrate_recovers_the_simulator_s_noise() {
     // The square scenario, 40 laps: every α and the sensor's σ_r0, k_r, σ_b are known. Tolerance: 4 asymptotic
     // standard errors per parameter (a normal estimate is outside with probability 6e-5; fixed seed).
-    let cfg = app::load_config(
+    let cfg = load_config(
         &scenario("square"),
-        Some(11),
-        Some(100_000),
-        &[set("plan.laps", "40")],
+        &locate::overrides(Some(11), Some(100_000), &[set("plan.laps", "40")]),
     )
     .unwrap();
     let c = calibrate::calibrate_config(&cfg).unwrap();

@@ -2,8 +2,9 @@
 //! The filter's covariance stays symmetric and positive semi-definite at every checkpoint, the process's memory
 //! stays flat once the map is complete, and a run of the same length through the binary writes outputs that parse.
 
-use ekfslam_harness::scenario::Override;
-use ekfslam_harness::{app, runner, source};
+use ekfslam_harness::filter::{FilterFactory, FilterStart, configured};
+use ekfslam_harness::scenario::{Override, load_config, locate};
+use ekfslam_harness::{runner, source};
 use nalgebra::DMatrix;
 
 use crate::util::*;
@@ -46,9 +47,12 @@ fn a_long_loop_closure_run_with_clutter_keeps_its_covariance_sound_and_its_memor
         return; // EKFSLAM_FULL_TESTS=1: about a minute in the dev profile
     }
     let path = std::path::Path::new("loop_closure");
-    let cfg = app::load_config(path, None, Some(STEPS), &soak_sets()).expect("loads");
+    let cfg =
+        load_config(path, &locate::overrides(None, Some(STEPS), &soak_sets())).expect("loads");
     let mut src = source::make_source(&cfg, cfg.seed).expect("sets up");
-    let mut filter = runner::build_filter(&cfg.filter, src.initial_pose()).expect("filter");
+    let mut filter = configured(&cfg)
+        .start(&FilterStart::new(&cfg, src.initial_pose(), 0, cfg.seed))
+        .expect("filter");
     let mut rss = Vec::new();
     let mut clutter = 0usize;
     let mut seen = std::collections::BTreeSet::new();

@@ -4,9 +4,12 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
+use ekfslam_harness::destination::Outputs;
+use ekfslam_harness::filter::{FilterFactory, configured};
 use ekfslam_harness::recorder::Sink;
-use ekfslam_harness::scenario::Override;
-use ekfslam_harness::{app, compare, export, mc, sweep};
+use ekfslam_harness::{calibrate, error_message, export, run, validate};
+use ekfslam_scenario::{Override, RunConfig, load_config, locate};
+use ekfslam_study::{compare, mc, sweep};
 
 /// `println!` that never panics: a closed pipe (`ekfslam list | head`) ends the program quietly with success, as
 /// other command-line tools do (every result file is already written when the summary is printed); any other write
@@ -87,6 +90,18 @@ struct ScenarioSelect {
     sets: Vec<Override>,
 }
 
+impl ScenarioSelect {
+    /// The overrides these flags ask for: `--seed`, `--steps`, then the `--set`s.
+    fn overrides(&self) -> Vec<Override> {
+        locate::overrides(self.seed, self.steps, &self.sets)
+    }
+
+    /// The scenario, loaded, overridden, validated and lowered once.
+    fn config(&self) -> anyhow::Result<RunConfig> {
+        Ok(load_config(&self.scenario, &self.overrides())?)
+    }
+}
+
 #[derive(Args)]
 struct CalibrateArgs {
     /// The scenario needs ground truth: simulated, or UTIAS with RobotN_Groundtruth.dat.
@@ -138,27 +153,11 @@ struct StudyArgs {
 }
 
 impl StudyArgs {
-    /// The study of `select` these settings ask for, written into `out` and recorded to `sink` unless `no_record`;
-    /// its progress is drawn on stderr only when stderr is a terminal.
-    fn request(
-        self,
-        select: ScenarioSelect,
-        out: Option<PathBuf>,
-        sink: Option<Sink>,
-        no_record: bool,
-    ) -> mc::McRequest {
-        mc::McRequest {
-            scenario: select.scenario,
+    fn study(&self) -> mc::Study {
+        mc::Study {
             runs: self.runs,
             threads: self.threads,
-            seed: select.seed,
             confidence: self.confidence,
-            steps: select.steps,
-            sets: select.sets,
-            out,
-            sink,
-            no_record,
-            progress: true,
         }
     }
 }
@@ -281,6 +280,16 @@ struct ViewerArgs {
 }
 
 impl ViewerArgs {
+    /// Where the results go: `out`, this recording, progress on stderr when it is a terminal.
+    fn outputs(&self, out: Option<PathBuf>) -> Outputs {
+        Outputs {
+            out,
+            sink: self.sink(),
+            no_record: self.no_record,
+            progress: true,
+        }
+    }
+
     fn sink(&self) -> Option<Sink> {
         if self.spawn {
             Some(Sink::Spawn)
@@ -338,10 +347,10 @@ fn main() -> ExitCode {
     match cli.command {
         Command::Validate { files } => validate(&files),
         Command::List => {
-            for (name, text) in ekfslam_harness::builtins::SCENARIOS {
-                let description = app::scenario_source(std::path::Path::new(name))
+            for (name, text) in ekfslam_scenario::builtins::SCENARIOS {
+                let description = ekfslam_scenario::scenario_source(std::path::Path::new(name))
                     .ok()
-                    .and_then(|src| ekfslam_harness::scenario::load(&src, &[]).ok())
+                    .and_then(|src| ekfslam_scenario::load(&src, &[]).ok())
                     .map(|s| s.description)
                     .unwrap_or_else(|| text.lines().next().unwrap_or("").to_string());
                 outln!("{name:<14} {description}");
@@ -367,45 +376,33 @@ fn main() -> ExitCode {
 
 fn calibrate(args: CalibrateArgs) -> anyhow::Result<()> {
     let sel = &args.select;
-    let (c, files) = ekfslam_harness::calibrate::run(
-        &sel.scenario,
-        sel.seed,
-        sel.steps,
-        &sel.sets,
-        args.out.as_deref(),
-    )?;
+    let (c, files) = calibrate::run(&sel.config()?, args.out.as_deref())?;
     outln!(
         "calibration of {} ({}) against its ground truth:",
         c.scenario,
         c.source
     );
-    outln!(
-        "{}",
-        ekfslam_harness::calibrate::format_report(&c).trim_end()
-    );
+    outln!("{}", calibrate::format_report(&c).trim_end());
     outln!(
         "\n# fitted by `ekfslam calibrate {}`",
         sel.scenario.display()
     );
-    outln!(
-        "{}",
-        ekfslam_harness::calibrate::scenario_sections(&c).trim_end()
-    );
+    outln!("{}", calibrate::scenario_sections(&c).trim_end());
     print_outputs(&files, None);
     Ok(())
 }
 
 fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
-    let sink = args.viewer.sink();
-    let req = args
-        .study
-        .request(args.select, args.out, sink, args.viewer.no_record);
+    let cfg = args.select.config()?;
+    let study = args.study.study();
+    let outputs = args.viewer.outputs(args.out);
+    let filter = configured(&cfg);
     if let Some(shard) = args.shard {
-        let o = mc::shard::run_shard(&req, shard)?;
+        let o = mc::shard::run_shard(&cfg, &filter, &study, shard, &outputs)?;
         outln!(
             "shard {} of {} runs: runs {}..{} ({:.2} runs/s on {} threads); combine the shards with `ekfslam merge`",
             o.shard,
-            req.runs,
+            study.runs,
             o.runs.start,
             o.runs.end,
             o.timing.runs_per_second,
@@ -414,17 +411,20 @@ fn mc(args: McArgs) -> anyhow::Result<ExitCode> {
         print_outputs(&o.files, None);
         return Ok(ExitCode::SUCCESS);
     }
-    let outcome = mc::run(&req)?;
-    finish_study(&outcome, args.check, &args.report, req.out.as_deref())
+    let outcome = mc::run(&cfg, &filter, &study, &outputs)?;
+    finish_study(&outcome, args.check, &args.report, outputs.out.as_deref())
 }
 
 fn run_sweep(args: SweepArgs) -> anyhow::Result<()> {
     let req = sweep::SweepRequest {
-        study: args.study.request(args.select, None, None, true),
+        overrides: args.select.overrides(),
+        scenario: args.select.scenario,
+        study: args.study.study(),
         params: args.params,
         out: args.out,
         point: args.point,
         collect: args.collect,
+        progress: true,
     };
     let outcome = sweep::run(&req)?;
     if let Some(summary) = &outcome.summary {
@@ -465,27 +465,22 @@ fn finish_study(
 }
 
 fn compare(args: CompareArgs) -> anyhow::Result<()> {
-    let sel = args.select;
-    let req = compare::CompareRequest {
-        scenario: sel.scenario,
-        filters: args.filters,
+    let builtins = compare::parse_filters(&args.filters)?;
+    let cfg = args.select.config()?;
+    let filters: Vec<&dyn FilterFactory> =
+        builtins.iter().map(|b| b as &dyn FilterFactory).collect();
+    let study = compare::CompareStudy {
         runs: args.runs,
         threads: args.threads,
-        seed: sel.seed,
-        steps: sel.steps,
-        sets: sel.sets,
-        out: args.out,
-        sink: args.viewer.sink(),
-        no_record: args.viewer.no_record,
-        progress: true,
     };
-    let outcome = compare::run(&req)?;
+    let outputs = args.viewer.outputs(args.out);
+    let outcome = compare::run(&cfg, &filters, &study, &outputs)?;
     outln!(
         "{}",
         compare::format_summary(&outcome.summary, &outcome.timing)
     );
     print_outputs(&outcome.files, outcome.rrd.as_deref());
-    args.report.write_into(req.out.as_deref())
+    args.report.write_into(outputs.out.as_deref())
 }
 
 fn export(args: ExportArgs) -> anyhow::Result<()> {
@@ -493,15 +488,7 @@ fn export(args: ExportArgs) -> anyhow::Result<()> {
         ExportFormat::Utias => export::Format::Utias,
         ExportFormat::Freiburg => export::Format::Freiburg,
     };
-    let sel = &args.select;
-    let o = export::export(
-        &sel.scenario,
-        sel.seed,
-        sel.steps,
-        &sel.sets,
-        format,
-        &args.out,
-    )?;
+    let o = export::export(&args.select.config()?, format, &args.out)?;
     outln!("exported {} steps, {} sightings", o.steps, o.sightings);
     if o.skipped_without_id > 0 {
         outln!(
@@ -530,7 +517,7 @@ fn report(r: anyhow::Result<()>) -> ExitCode {
     match r {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {}", app::error_message(e.as_ref()));
+            eprintln!("error: {}", error_message(e.as_ref()));
             ExitCode::from(2)
         }
     }
@@ -538,7 +525,7 @@ fn report(r: anyhow::Result<()>) -> ExitCode {
 
 fn validate(files: &[PathBuf]) -> ExitCode {
     let mut failed = false;
-    for (path, result) in app::validate(files) {
+    for (path, result) in validate::validate(files) {
         match result {
             Ok(()) => outln!("ok: {}", path.display()),
             Err(e) => {
@@ -555,21 +542,12 @@ fn validate(files: &[PathBuf]) -> ExitCode {
 }
 
 fn run(args: RunArgs) -> anyhow::Result<()> {
-    let s = args.select;
-    let req = app::RunRequest {
-        scenario: s.scenario,
-        seed: s.seed,
-        steps: s.steps,
-        sets: s.sets,
-        out: args.out,
-        sink: args.viewer.sink(),
-        no_record: args.viewer.no_record,
-        progress: true,
-    };
-    let outcome = app::run(&req)?;
-    outln!("{}", app::format_summary(&outcome.summary, &outcome.timing));
+    let cfg = args.select.config()?;
+    let outputs = args.viewer.outputs(args.out);
+    let outcome = run::run(&cfg, &configured(&cfg), &outputs)?;
+    outln!("{}", run::format_summary(&outcome.summary, &outcome.timing));
     if !outcome.summary.totals.landmark_report.is_empty() {
-        outln!("per landmark:\n{}", app::format_landmarks(&outcome.summary));
+        outln!("per landmark:\n{}", run::format_landmarks(&outcome.summary));
     }
     print_outputs(&outcome.files, outcome.rrd.as_deref());
     for note in &outcome.notes {
@@ -579,7 +557,7 @@ fn run(args: RunArgs) -> anyhow::Result<()> {
     if let Some(e) = outcome.recording_error {
         return Err(anyhow::anyhow!("the recording failed: {e}"));
     }
-    args.report.write_into(req.out.as_deref())
+    args.report.write_into(outputs.out.as_deref())
 }
 
 fn print_outputs(files: &[PathBuf], rrd: Option<&std::path::Path>) {

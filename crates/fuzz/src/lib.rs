@@ -17,9 +17,8 @@ use std::path::Path;
 use std::time::{Duration, Instant};
 
 use ekfslam_datasets::{freiburg, utias};
-use ekfslam_harness::scenario::load::Base;
-use ekfslam_harness::scenario::{self, Override, ScenarioText};
-use ekfslam_harness::{builtins, lower, source};
+use ekfslam_harness::source;
+use ekfslam_scenario::{self as scenario, Base, Override, ScenarioText, builtins, lower};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -192,7 +191,7 @@ fn scenario_outcome(text: &ScenarioText, overrides: &[Override]) -> String {
         Ok(s) => s,
         Err(e) => return class("load", &e.to_string()),
     };
-    let cfg = match lower::lower(&s) {
+    let cfg = match lower::lower(&s, std::path::Path::new(&text.name)) {
         Ok(c) => c,
         Err(e) => return class("lower", &e.to_string()),
     };

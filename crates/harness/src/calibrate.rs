@@ -19,8 +19,10 @@ use ekfslam_eval::calibrate::{motion, sensor, window};
 use ekfslam_eval::{EvalError, wrap_angle};
 use serde::Serialize;
 
-use crate::lower::{RunConfig, SourceConfig};
-use crate::source::{SourceError, make_source};
+use ekfslam_scenario::{RunConfig, SourceConfig};
+
+use crate::output::{OutputError, ResultFiles};
+use crate::source::{SetupError, SourceError, make_source, open_source};
 
 /// Steps per window for the windowed α fit on motion-capture truth: at 0.02 s, 0.5 s of driving, so that the
 /// odometry noise grows well above the Vicon jitter while the first-order model still holds.
@@ -33,7 +35,11 @@ const MAX_SHIFT: usize = 10;
 #[derive(Debug, thiserror::Error)]
 pub enum CalibrateError {
     #[error(transparent)]
+    Setup(#[from] SetupError),
+    #[error(transparent)]
     Source(#[from] SourceError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
     #[error(
         "calibrate needs ground truth: the {0} source has no true trajectory (a simulated scenario or a UTIAS log \
          with RobotN_Groundtruth.dat can be calibrated)"
@@ -389,7 +395,7 @@ pub fn calibrate(
             dead_reckoning(data, [1.0, 1.0]),
             dead_reckoning(data, fitted),
         ],
-        version: crate::app::VERSION,
+        version: crate::VERSION,
     })
 }
 
@@ -413,21 +419,17 @@ pub fn calibrate_config(cfg: &RunConfig) -> Result<Calibration, CalibrateError> 
     Ok(c)
 }
 
-/// `ekfslam calibrate`: loads the scenario (validation and set-up first: nothing is written for a bad one),
-/// calibrates, and writes `calibration.json` into `out` when given.
+/// `ekfslam calibrate`: the source is set up first (nothing is written for a scenario that cannot start), then
+/// calibrated, and `calibration.json` written into `out` when given.
 pub fn run(
-    scenario: &std::path::Path,
-    seed: Option<u64>,
-    steps: Option<u64>,
-    sets: &[crate::scenario::Override],
+    cfg: &RunConfig,
     out: Option<&std::path::Path>,
-) -> Result<(Calibration, Vec<std::path::PathBuf>), crate::app::AppError> {
-    let cfg = crate::app::load_config(scenario, seed, steps, sets)?;
-    make_source(&cfg, cfg.seed).map_err(|e| crate::app::setup_error(scenario, e))?;
-    let c = calibrate_config(&cfg)?;
+) -> Result<(Calibration, Vec<std::path::PathBuf>), CalibrateError> {
+    open_source(cfg, cfg.seed)?;
+    let c = calibrate_config(cfg)?;
     let files = match out {
         Some(dir) => {
-            let mut f = crate::output::ResultFiles::create(dir)?;
+            let mut f = ResultFiles::create(dir)?;
             f.json("calibration.json", &c)?;
             f.into_paths()
         }

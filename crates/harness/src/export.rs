@@ -7,12 +7,12 @@ use std::path::{Path, PathBuf};
 use ekfslam_datasets::{freiburg, utias};
 use ekfslam_ekf as ekf;
 
-use crate::app::{self, AppError};
-use crate::lower::RunConfig;
-use crate::output;
-use crate::runner::{self, RunOptions};
-use crate::scenario::Override;
-use crate::source::{Source, StepInput, make_source};
+use ekfslam_scenario::RunConfig;
+
+use crate::filter::configured;
+use crate::output::{self, OutputError};
+use crate::runner::{self, RunError, RunOptions};
+use crate::source::{SetupError, Source, StepInput, open_source};
 
 /// What an export cannot do.
 #[derive(Debug, thiserror::Error)]
@@ -29,6 +29,12 @@ pub enum ExportError {
     IdTooLarge { id: u64, format: &'static str },
     #[error(transparent)]
     Write(#[from] ekfslam_datasets::DatasetError),
+    #[error(transparent)]
+    Setup(#[from] SetupError),
+    #[error(transparent)]
+    Run(#[from] RunError),
+    #[error(transparent)]
+    Output(#[from] OutputError),
 }
 
 /// Refuses, before anything runs or is written, a configuration neither format can carry.
@@ -94,10 +100,10 @@ pub struct Capture {
     pub result: runner::RunResult,
 }
 
-/// Runs a simulated scenario and keeps its steps.
-pub fn capture(s: &RunConfig) -> Result<Capture, AppError> {
+/// Runs a simulated scenario with its configured filter (the controller steers on its estimate) and keeps its steps.
+pub fn capture(s: &RunConfig) -> Result<Capture, ExportError> {
     check_exportable(s)?;
-    let mut inner = make_source(s, s.seed)?;
+    let mut inner = open_source(s, s.seed)?;
     let initial_truth = inner.initial_truth();
     let landmarks = inner
         .true_landmarks()
@@ -108,9 +114,11 @@ pub fn capture(s: &RunConfig) -> Result<Capture, AppError> {
         inner: inner.as_mut(),
         steps: Vec::new(),
     };
-    let result = runner::run(
+    let result = runner::run_filter(
         s,
         &mut tee,
+        &configured(s),
+        (0, s.seed),
         RunOptions {
             max_steps: s.steps,
             recorder: None,
@@ -126,16 +134,8 @@ pub fn capture(s: &RunConfig) -> Result<Capture, AppError> {
 }
 
 /// Runs the scenario and writes it in `format` into `out`.
-pub fn export(
-    scenario: &Path,
-    seed: Option<u64>,
-    steps: Option<u64>,
-    sets: &[Override],
-    format: Format,
-    out: &Path,
-) -> Result<ExportOutcome, AppError> {
-    let s = app::load_config(scenario, seed, steps, sets)?;
-    let c = capture(&s)?;
+pub fn export(cfg: &RunConfig, format: Format, out: &Path) -> Result<ExportOutcome, ExportError> {
+    let c = capture(cfg)?;
     output::create_dir(out)?;
     let skipped_without_id = c
         .steps

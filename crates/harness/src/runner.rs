@@ -8,7 +8,9 @@ use ekfslam_ekf as ekf;
 use ekfslam_recorder as rec;
 use nalgebra::{Vector2, Vector3};
 
-use crate::lower::{AssumedSensorNoise, FilterSetup, RunConfig};
+use ekfslam_scenario::{AssumedSensorNoise, RunConfig};
+
+use crate::filter::{FilterFactory, FilterStart};
 use crate::metrics::{Flags, Metrics, RunMetrics, StepRow};
 use crate::source::{Sighting, Source, StepInput};
 use ekfslam_eval::association::{Label, Verdict};
@@ -30,13 +32,27 @@ pub enum RunError {
     NoTruthForIdeal { step: u64 },
 }
 
-/// Builds the filter a configuration names, starting from its μ0 (or `start`, radians) with its prior.
-pub fn build_filter(
-    f: &FilterSetup,
-    start: Option<[f64; 3]>,
-) -> Result<Box<dyn ekf::SlamFilter>, ekf::FilterError> {
-    let mu0 = Vector3::from(start.unwrap_or(f.initial_pose));
-    ekf::build_filter(f.kind, mu0, f.initial_cov, f.config)
+/// The filter of a run, from `factory`; a filter that cannot start is a [`RunError::Filter`], as a filter that
+/// fails later.
+pub fn start_filter(
+    factory: &dyn FilterFactory,
+    start: &FilterStart<'_>,
+) -> Result<Box<dyn ekf::SlamFilter>, RunError> {
+    Ok(factory.start(start)?)
+}
+
+/// Starts run `run` (seed `seed`) of the filter `factory` makes, from the prior `source` gives, and runs it:
+/// [`start_filter`] then [`run`].
+pub fn run_filter(
+    cfg: &RunConfig,
+    source: &mut dyn Source,
+    factory: &dyn FilterFactory,
+    (run_index, seed): (usize, u64),
+    options: RunOptions<'_>,
+) -> Result<RunResult, RunError> {
+    let start = FilterStart::new(cfg, source.initial_pose(), run_index, seed);
+    let filter = start_filter(factory, &start)?;
+    run(cfg, source, filter, options)
 }
 
 /// Options of one run.
@@ -71,14 +87,14 @@ pub struct RunResult {
     pub filter: Box<dyn ekf::SlamFilter>,
 }
 
-/// Runs one scenario from a source to the end of the source or `max_steps`.
+/// Runs `filter` on one scenario from a source to the end of the source or `max_steps`.
 pub fn run(
     cfg: &RunConfig,
     source: &mut dyn Source,
+    mut filter: Box<dyn ekf::SlamFilter>,
     options: RunOptions<'_>,
 ) -> Result<RunResult, RunError> {
     let noise = &cfg.sensor_noise;
-    let mut filter = build_filter(&cfg.filter, source.initial_pose())?;
     let hide_ids = matches!(
         cfg.filter.config.association,
         ekf::Association::Anonymous(_)

@@ -1,83 +1,13 @@
-//! Sources of controls and observations for the runner: the simulator, or a recorded data set. The runner and the
-//! filter cannot tell them apart; only the truth they carry differs (a data set may have no trajectory truth).
+//! The simulated world driven by the scenario's plan, as a source.
 
 use std::collections::BTreeMap;
 
 use ekfslam_ekf as ekf;
+use ekfslam_scenario::convert::to_sim_pose;
+use ekfslam_scenario::{Follow, SimSetup};
 use ekfslam_sim as sim;
 
-use crate::lower::{Follow, RunConfig, SimSetup, SourceConfig, to_sim_pose};
-
-/// One thing the sensor reported, as the filter will see it (`id`, `z`) plus its truth label, which only the
-/// harness keeps (for scoring and colouring; `None` where the source does not know it).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Sighting {
-    pub id: Option<u64>,
-    pub z: ekf::Measurement,
-    pub truth: Option<sim::DetectionSource>,
-}
-
-/// What happened in one step.
-#[derive(Clone, Debug, PartialEq)]
-pub struct StepInput {
-    /// Time at the end of the step, seconds.
-    pub time: f64,
-    /// The control the filter predicts with (what the robot was told, or what odometry measured).
-    pub control: ekf::Control,
-    /// The step's sensor report (empty when the sensor did not fire).
-    pub sightings: Vec<Sighting>,
-    /// True pose after the step, when known.
-    pub true_pose: Option<[f64; 3]>,
-    /// The robot hit a wall or an obstacle in this step: the motion model did not hold.
-    pub bumped: bool,
-    /// The controller gave up a waypoint it could not reach in its time budget, in this step.
-    pub gave_up: bool,
-}
-
-/// A source of steps.
-pub trait Source {
-    /// The true initial pose, when known.
-    fn initial_truth(&self) -> Option<[f64; 3]>;
-    /// True landmark positions by id (the evaluation truth; never given to the filter).
-    fn true_landmarks(&self) -> &BTreeMap<u64, [f64; 2]>;
-    /// The next step; `estimate` is the filter's current pose, for a controller acting on the estimate.
-    /// `None` when the source is exhausted (plan finished, log ended).
-    fn next_step(&mut self, estimate: [f64; 3]) -> Option<StepInput>;
-    /// Static geometry for the viewer.
-    fn world_view(&self) -> ekfslam_recorder::WorldView;
-    /// Where the filter starts, when the source rather than the scenario knows it (a log's first true pose).
-    fn initial_pose(&self) -> Option<[f64; 3]> {
-        None
-    }
-    /// Oddities met while reading recorded data, one line each (the simulator has none).
-    fn notes(&self) -> Vec<String> {
-        Vec::new()
-    }
-}
-
-/// Errors while setting up a source.
-#[derive(Debug, thiserror::Error)]
-pub enum SourceError {
-    #[error("the scenario's world is invalid: {0}")]
-    Sim(#[from] sim::SimError),
-    #[error("the scenario's plan is invalid: {0}")]
-    Plan(#[from] sim::plan::PlanError),
-    #[error(transparent)]
-    Dataset(#[from] ekfslam_datasets::DatasetError),
-    #[error(
-        "dataset.initial_pose_from_groundtruth is set, but the log has no ground truth at its start"
-    )]
-    NoInitialTruth,
-}
-
-/// The source a run configuration names, for a given seed (a Monte-Carlo run's, or the configuration's own).
-pub fn make_source(cfg: &RunConfig, seed: u64) -> Result<Box<dyn Source>, SourceError> {
-    match &cfg.source {
-        SourceConfig::Sim(setup) => Ok(Box::new(SimSource::new(setup, seed)?)),
-        SourceConfig::Freiburg(f) => Ok(Box::new(crate::dataset::FreiburgSource::open(f, cfg.dt)?)),
-        SourceConfig::Utias(u) => Ok(Box::new(crate::dataset::UtiasSource::open(u)?)),
-    }
-}
+use super::step::{Sighting, Source, SourceError, StepInput};
 
 /// The simulated world driven by the scenario's plan.
 pub struct SimSource {
@@ -198,5 +128,108 @@ fn to_ekf_measurement(z: sim::Measurement) -> ekf::Measurement {
             ekf::Measurement::RangeBearing { range, bearing }
         }
         sim::Measurement::Cartesian { x, y } => ekf::Measurement::Cartesian { x, y },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use ekfslam_scenario::{Base, Override, RunConfig, ScenarioText};
+
+    const TEXT: &str = r#"
+name = "t"
+seed = 4
+steps = 10
+[world]
+arena_min = [-2.0, -2.0]
+arena_max = [2.0, 2.0]
+obstacles = [{ kind = "box", center = [1.0, 1.0], half_extents = [0.1, 0.2], angle_deg = 90.0 }]
+[world.landmarks]
+layout = "ring"
+center = [0.0, 0.0]
+radius = 1.5
+count = 4
+[robot]
+initial_pose = [0.1, 0.2, 180.0]
+initial_sigma = [0.1, 0.2, 2.0]
+alphas = [0.1, 0.0, 0.0, 0.1, 0.0, 0.0]
+[sensor]
+fov_deg = 90.0
+sigma_bearing_deg = 3.0
+sigma_range = 0.05
+[controller]
+omega_max_deg = 45.0
+[plan]
+kind = "circle"
+v = 0.2
+omega_deg = 10.0
+duration = 5.0
+"#;
+
+    fn lowered(sets: &[Override]) -> RunConfig {
+        let text = ScenarioText {
+            name: "t.toml".into(),
+            base: Base::Dir(std::path::PathBuf::new()),
+            text: TEXT.to_string(),
+        };
+        let s = ekfslam_scenario::load(&text, sets).unwrap();
+        ekfslam_scenario::lower::lower(&s, std::path::Path::new("t.toml")).unwrap()
+    }
+
+    /// `robot.noise` reaches the simulator, and the filter is told the odometry reading: under actuation noise the
+    /// command (the truth wanders), under odometry noise a noisy reading (the truth drives the command exactly).
+    #[test]
+    fn robot_noise_selects_where_the_motion_noise_enters() {
+        let actuation = lowered(&[]);
+        let odometry = lowered(&[Override::set("robot.noise", "\"odometry\"")]);
+        assert_eq!(
+            actuation.sim().unwrap().config.robot.noise,
+            sim::NoiseMode::Actuation
+        );
+        assert_eq!(
+            odometry.sim().unwrap().config.robot.noise,
+            sim::NoiseMode::Odometry
+        );
+        assert!(odometry.scenario_toml().contains("noise = \"odometry\""));
+        let first = |cfg: &RunConfig| {
+            let mut src = SimSource::new(cfg.sim().unwrap(), cfg.seed).unwrap();
+            let start = src.initial_truth().unwrap();
+            let step = src.next_step(start).unwrap();
+            let ekf::Control::Velocity { v, omega, .. } = step.control else {
+                panic!("a simulated source gives velocity controls")
+            };
+            (start, [v, omega], step.true_pose.unwrap())
+        };
+        let (a_start, a_u, a_end) = first(&actuation);
+        let (o_start, o_u, o_end) = first(&odometry);
+        // The plan's command (0.2 m/s, 10°/s): the filter gets it as is under actuation noise only.
+        let command = [0.2, 10f64.to_radians()];
+        assert_eq!(a_u, command);
+        assert!(o_u[0] != command[0] && o_u[1] != command[1]);
+        // Under odometry noise the truth executes the command: the exact arc from the start.
+        let exact = sim::arc_motion(
+            sim::Pose2 {
+                x: o_start[0],
+                y: o_start[1],
+                theta: o_start[2],
+            },
+            command[0],
+            command[1],
+            odometry.dt,
+        );
+        let tol = 1e-12;
+        assert!((o_end[0] - exact.x).abs() < tol && (o_end[1] - exact.y).abs() < tol);
+        assert!((o_end[2] - exact.theta).abs() < tol);
+        let wandered = sim::arc_motion(
+            sim::Pose2 {
+                x: a_start[0],
+                y: a_start[1],
+                theta: a_start[2],
+            },
+            command[0],
+            command[1],
+            actuation.dt,
+        );
+        assert!((a_end[2] - wandered.theta).abs() > tol);
     }
 }

@@ -23,9 +23,11 @@ use ekfslam_ekf as ekf;
 use serde::{Deserialize, Serialize};
 use sketches_ddsketch::{Config as SketchConfig, DDSketch};
 
+use ekfslam_harness::metrics::StepRow;
+
 use super::exact::ExactSum;
-use super::{JudgedStep, Statistic, StepStat};
-use crate::metrics::StepRow;
+use super::judge::JudgedStep;
+use super::summary::{Statistic, StepStat};
 
 /// Values a study may keep for exact quantiles (runs × steps × statistics): 4 Mi values, 32 MiB.
 pub const EXACT_QUANTILE_BUDGET: u128 = 1 << 22;

@@ -1,14 +1,14 @@
 //! Reading and parsing a scenario, with every problem located: serde errors carry a byte span of the file; rule
-//! violations (see [`super::validate`]) name a key path, found in the file's spanned TOML document to give
+//! violations (see [`crate::validate`]) name a key path, found in the file's spanned TOML document to give
 //! `file:line:column`, or attributed to the `--set` / flag that wrote it.
 
-use std::fmt;
-use std::ops::Range;
 use std::path::{Path, PathBuf};
 
-use super::overrides::{Override, apply_override};
-use super::schema::Scenario;
-use super::validate::Violation;
+use crate::error::{Problem, ScenarioError};
+use crate::keys::{KeySpans, line_col, lookup_value};
+use crate::overrides::{Override, apply_override};
+use crate::schema::Scenario;
+use crate::validate::Violation;
 
 /// Where a scenario's text came from, for messages.
 #[derive(Clone, Debug)]
@@ -18,61 +18,6 @@ pub struct ScenarioText {
     /// What relative data-set paths in the scenario are resolved against.
     pub base: Base,
     pub text: String,
-}
-
-/// One problem found in a scenario.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Problem {
-    /// Key path, e.g. `sensor.fov_deg` or `world.obstacles[0].radius` (empty when the whole document is concerned).
-    pub key: String,
-    /// The offending value as written, when known.
-    pub value: Option<String>,
-    /// `file:line:column`, or `--set KEY=VALUE`, or the file alone for defaults.
-    pub location: String,
-    pub message: String,
-}
-
-impl fmt::Display for Problem {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match (&self.key, &self.value) {
-            (k, Some(v)) if !k.is_empty() => {
-                write!(f, "{k} = {v} at {}: {}", self.location, self.message)
-            }
-            (k, None) if !k.is_empty() => write!(f, "{k} at {}: {}", self.location, self.message),
-            _ => write!(f, "{}: {}", self.location, self.message),
-        }
-    }
-}
-
-/// All problems of a scenario, one per line.
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub struct ScenarioError {
-    pub problems: Vec<Problem>,
-}
-
-impl fmt::Display for ScenarioError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        for (i, p) in self.problems.iter().enumerate() {
-            if i > 0 {
-                writeln!(f)?;
-            }
-            write!(f, "{p}")?;
-        }
-        Ok(())
-    }
-}
-
-impl ScenarioError {
-    pub(crate) fn one(location: String, message: String) -> Self {
-        Self {
-            problems: vec![Problem {
-                key: String::new(),
-                value: None,
-                location,
-                message,
-            }],
-        }
-    }
 }
 
 /// The largest scenario file read (1 MiB): scenarios are a few kilobytes, and a bound keeps `validate /dev/zero`
@@ -161,51 +106,6 @@ fn serde_problem(e: &toml::de::Error, name: &str, text: &str) -> ScenarioError {
     ScenarioError::one(location, e.message().trim().to_string())
 }
 
-/// The parts of a key path: `world.obstacles[2].radius` (or `world.obstacles.2.radius`, as `--set` takes it) is
-/// `["world", "obstacles", "2", "radius"]`.
-pub fn key_parts(key: &str) -> Vec<&str> {
-    key.split(['.', '[', ']'])
-        .filter(|p| !p.is_empty())
-        .collect()
-}
-
-/// The one spelling of a key path in messages: array indices in brackets, `world.obstacles[2].radius`.
-pub fn key_path<'a>(parts: impl IntoIterator<Item = &'a str>) -> String {
-    let mut out = String::new();
-    for p in parts {
-        if p.parse::<usize>().is_ok() {
-            out.push_str(&format!("[{p}]"));
-        } else {
-            if !out.is_empty() {
-                out.push('.');
-            }
-            out.push_str(p);
-        }
-    }
-    out
-}
-
-/// The value at a key path of the parsed scenario, rendered as TOML, for messages; `None` when the schema has no
-/// such key.
-pub fn lookup_value(scenario: &Scenario, key: &str) -> Option<String> {
-    let mut value = toml::Value::try_from(scenario).ok()?;
-    for part in key_parts(key) {
-        value = match value {
-            toml::Value::Table(mut t) => t.remove(part)?,
-            toml::Value::Array(mut a) => {
-                let i: usize = part.parse().ok()?;
-                if i < a.len() {
-                    a.swap_remove(i)
-                } else {
-                    return None;
-                }
-            }
-            _ => return None,
-        };
-    }
-    Some(value.to_string())
-}
-
 /// What relative data-set paths of a scenario are relative to.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Base {
@@ -233,68 +133,6 @@ fn resolve_paths(scenario: &mut Scenario, base: &Base) {
                 }
                 Base::Builtin => crate::builtins::embedded_path(p),
             };
-        }
-    }
-}
-
-/// `line:column`, both 1-based, of a byte offset.
-fn line_col(text: &str, offset: usize) -> String {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.rsplit('\n').next().map_or(0, |l| l.chars().count()) + 1;
-    format!("{line}:{column}")
-}
-
-/// Byte spans of the key paths of a TOML text (array elements in brackets: `world.obstacles[2].radius`).
-struct KeySpans {
-    spans: Vec<(String, Range<usize>)>,
-}
-
-impl KeySpans {
-    fn new(text: &str) -> Self {
-        let mut spans = Vec::new();
-        if let Ok(root) = toml::de::DeTable::parse(text) {
-            Self::walk_table(root.get_ref(), "", &mut spans);
-        }
-        Self { spans }
-    }
-
-    fn walk_table(
-        table: &toml::de::DeTable<'_>,
-        prefix: &str,
-        out: &mut Vec<(String, Range<usize>)>,
-    ) {
-        for (k, v) in table.iter() {
-            let path = key_path([prefix, k.get_ref()]);
-            Self::walk_value(v, &path, out);
-        }
-    }
-
-    fn walk_value(
-        value: &toml::Spanned<toml::de::DeValue<'_>>,
-        path: &str,
-        out: &mut Vec<(String, Range<usize>)>,
-    ) {
-        out.push((path.to_string(), value.span()));
-        match value.get_ref() {
-            toml::de::DeValue::Table(t) => Self::walk_table(t, path, out),
-            toml::de::DeValue::Array(a) => {
-                for (i, item) in a.iter().enumerate() {
-                    Self::walk_value(item, &format!("{path}[{i}]"), out);
-                }
-            }
-            _ => {}
-        }
-    }
-
-    /// The span of `key`, or of its nearest written ancestor.
-    fn find(&self, key: &str) -> Option<Range<usize>> {
-        let mut key = key;
-        loop {
-            if let Some((_, span)) = self.spans.iter().find(|(k, _)| k == key) {
-                return Some(span.clone());
-            }
-            key = &key[..key.rfind(['.', '['])?];
         }
     }
 }

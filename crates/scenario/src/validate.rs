@@ -5,8 +5,8 @@
 
 use ekfslam_sim::SimError;
 
-use super::load::{key_parts, key_path};
-use super::schema::*;
+use crate::keys::{key_parts, key_path};
+use crate::schema::*;
 
 /// How far `dataset.odometry_delay_steps` may shift the odometry (rows, either way): 10 s at 0.02 s, far beyond
 /// any actuation lag, so that a typo is caught.
@@ -53,10 +53,10 @@ impl Checks {
         });
     }
     /// The simulator's rules for `section`, applied to the lowered `config` and reported at the scenario's keys in the
-    /// scenario's units ([`crate::lower::schema_field`]).
+    /// scenario's units ([`crate::convert::schema_key`]).
     fn sim_rules<C>(&mut self, section: &str, rules: &[ekfslam_sim::FieldRule<C>], config: &C) {
         for r in rules {
-            let (key, scale) = crate::lower::schema_key(&format!("{section}.{}", r.field));
+            let (key, scale) = crate::convert::schema_key(&format!("{section}.{}", r.field));
             for (index, value) in r.violations(config) {
                 let key = match index {
                     Some(i) => format!("{key}[{i}]"),
@@ -147,18 +147,18 @@ impl Scenario {
         self.sensor.check(&mut c);
         self.filter.check(&mut c);
         if let Some(w) = &self.world
-            && let Err(e) = crate::lower::world_config(w).validate_fields()
+            && let Err(e) = crate::convert::world_config(w).validate_fields()
         {
             c.world(e);
         }
         if let Some(p) = &self.plan {
-            let limits = crate::lower::plan_limits(&self.controller);
-            for v in crate::lower::sim_plan(p).violations(&limits) {
-                let (key, scale) = crate::lower::schema_key(&v.field);
+            let limits = crate::convert::plan_limits(&self.controller);
+            for v in crate::convert::sim_plan(p).violations(&limits) {
+                let (key, scale) = crate::convert::schema_key(&v.field);
                 let message = if v.value.is_finite() {
                     let bound = v
                         .bound_from
-                        .map(|b| format!(" ({})", crate::lower::schema_key(b).0));
+                        .map(|b| format!(" ({})", crate::convert::schema_key(b).0));
                     format!("{}{}", v.rule.describe(scale), bound.unwrap_or_default())
                 } else {
                     "must be a finite number".into()
@@ -237,7 +237,7 @@ impl Robot {
         c.sim_rules(
             "robot",
             ekfslam_sim::RobotConfig::RULES,
-            &crate::lower::robot_config(self),
+            &crate::convert::robot_config(self),
         );
         for (i, v) in self.initial_sigma.iter().enumerate() {
             c.non_negative(&format!("robot.initial_sigma[{i}]"), *v);
@@ -250,7 +250,7 @@ impl Sensor {
         c.sim_rules(
             "sensor",
             ekfslam_sim::SensorConfig::RULES,
-            &crate::lower::sensor_config(self),
+            &crate::convert::sensor_config(self),
         );
         if let Err(rule) = ekfslam_sim::SensorConfig::range_order(self.min_range, self.max_range) {
             c.fail("sensor.max_range", rule);
@@ -393,7 +393,7 @@ impl Dataset {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::scenario::load::lookup_value;
+    use crate::keys::lookup_value;
 
     fn square() -> Scenario {
         toml::from_str(crate::builtins::scenario("square").unwrap()).unwrap()
@@ -425,7 +425,7 @@ mod tests {
                     .map(|r| ("sensor", r.field)),
             );
         for (section, field) in fields {
-            let (key, _) = crate::lower::schema_key(&format!("{section}.{field}"));
+            let (key, _) = crate::convert::schema_key(&format!("{section}.{field}"));
             assert!(
                 lookup_value(&s, &key).is_some(),
                 "{section}.{field} maps to `{key}`, not a key of the schema"
@@ -472,7 +472,7 @@ mod tests {
     fn an_odometry_delay_is_bounded_and_only_for_utias() {
         let utias = |delay: i64| {
             let mut s: Scenario =
-                toml::from_str(include_str!("../../../../scenarios/mrclam2_r1.toml")).unwrap();
+                toml::from_str(include_str!("../../../scenarios/mrclam2_r1.toml")).unwrap();
             if let Some(d) = s.dataset.as_mut() {
                 d.odometry_delay_steps = Some(delay);
             }

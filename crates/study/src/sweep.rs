@@ -12,10 +12,13 @@ use std::path::PathBuf;
 
 use serde::Serialize;
 
-use crate::app::{self, AppError, VERSION};
-use crate::mc::{self, McRequest};
-use crate::output::ResultFiles;
-use crate::scenario::Override;
+use ekfslam_harness::destination::Outputs;
+use ekfslam_harness::filter::configured;
+use ekfslam_harness::output::{OutputError, ResultFiles};
+use ekfslam_harness::{VERSION, error_message};
+use ekfslam_scenario::{Override, load_config};
+
+use crate::mc::{self, McError, Study};
 
 /// The most grid points of one sweep: a bound on what a mistyped list can cost before any output.
 pub const MAX_POINTS: usize = 10_000;
@@ -119,24 +122,46 @@ pub enum SweepError {
     },
 }
 
-impl From<SweepError> for AppError {
+/// Why `ekfslam sweep` failed: the sweep itself, or a point's study.
+#[derive(Debug, thiserror::Error)]
+pub enum SweepFailed {
+    /// Boxed, as are the others: their messages carry several paths.
+    #[error(transparent)]
+    Sweep(Box<SweepError>),
+    #[error(transparent)]
+    Study(Box<McError>),
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+impl From<SweepError> for SweepFailed {
     fn from(e: SweepError) -> Self {
-        AppError::Sweep(Box::new(e))
+        Self::Sweep(Box::new(e))
+    }
+}
+
+impl From<McError> for SweepFailed {
+    fn from(e: McError) -> Self {
+        Self::Study(Box::new(e))
     }
 }
 
 /// What `ekfslam sweep` is asked to do.
 pub struct SweepRequest {
-    /// The study every point carries out: its `sets` are the `--set` overrides shared by every point (a
-    /// `--param` key wins over a `--set` of the same key); its `out`, `sink` and `no_record` are not used (each
-    /// point's study goes into its own folder of `out`, unrecorded).
-    pub study: McRequest,
+    /// The scenario every point starts from, and the overrides shared by every point (`--seed`, `--steps`, the
+    /// `--set`s; a `--param` key wins over a `--set` of the same key).
+    pub scenario: PathBuf,
+    pub overrides: Vec<Override>,
+    /// The study every point carries out (each point's study goes into its own folder of `out`, unrecorded).
+    pub study: Study,
     pub params: Vec<Param>,
     pub out: PathBuf,
     /// Only this point's study (no table).
     pub point: Option<usize>,
     /// No study: the table from the point folders.
     pub collect: bool,
+    /// Draw each study's progress bar on stderr when it is a terminal.
+    pub progress: bool,
 }
 
 /// One point of the grid: its values, in `--param` order.
@@ -231,23 +256,27 @@ fn toml_to_json(text: &str) -> serde_json::Value {
 }
 
 impl SweepRequest {
-    fn study(&self, p: &Point) -> McRequest {
-        let mut study = self.study.clone();
-        study
-            .sets
-            .extend(p.values.iter().map(|(k, v)| Override::set(k, v)));
-        McRequest {
+    /// Point `p`'s overrides: the shared ones, then the point's values.
+    fn overrides(&self, p: &Point) -> Vec<Override> {
+        let mut sets = self.overrides.clone();
+        sets.extend(p.values.iter().map(|(k, v)| Override::set(k, v)));
+        sets
+    }
+
+    /// Point `p`'s outputs: its own folder of `out`, unrecorded.
+    fn outputs(&self, p: &Point) -> Outputs {
+        Outputs {
             out: Some(self.out.join(p.dir_name())),
             sink: None,
             no_record: true,
-            ..study
+            progress: self.progress,
         }
     }
 }
 
 /// Runs the sweep: every point is loaded and checked first (nothing is written for a bad one), then its study
 /// is carried out in turn (each uses every worker thread), then the table is written.
-pub fn run(req: &SweepRequest) -> Result<SweepOutcome, AppError> {
+pub fn run(req: &SweepRequest) -> Result<SweepOutcome, SweepFailed> {
     let points = grid(&req.params)?;
     if let Some(k) = req.point
         && k >= points.len()
@@ -259,17 +288,15 @@ pub fn run(req: &SweepRequest) -> Result<SweepOutcome, AppError> {
         .into());
     }
     mc::check_threads(req.study.threads)?;
-    // Every point's scenario is checked before any study starts.
+    // Every point's scenario is loaded and checked once, before any study starts.
     let mut configs = Vec::with_capacity(points.len());
     for p in &points {
-        let study = req.study(p);
         let point_error = |e: &(dyn std::error::Error + 'static)| SweepError::Point {
             point: p.index,
             values: p.label(),
-            message: app::error_message(e),
+            message: error_message(e),
         };
-        let cfg = app::load_config(&study.scenario, study.seed, study.steps, &study.sets)
-            .map_err(|e| point_error(&e))?;
+        let cfg = load_config(&req.scenario, &req.overrides(p)).map_err(|e| point_error(&e))?;
         mc::check_study(&cfg, req.study.runs, req.study.confidence).map_err(|e| point_error(&e))?;
         configs.push(cfg);
     }
@@ -279,7 +306,8 @@ pub fn run(req: &SweepRequest) -> Result<SweepOutcome, AppError> {
     };
     if !req.collect {
         for p in &selected {
-            mc::run(&req.study(p))?;
+            let cfg = &configs[p.index];
+            mc::run(cfg, &configured(cfg), &req.study, &req.outputs(p))?;
         }
     }
     if req.point.is_some() {
@@ -290,7 +318,7 @@ pub fn run(req: &SweepRequest) -> Result<SweepOutcome, AppError> {
     }
     let mut rows = Vec::with_capacity(points.len());
     for (p, cfg) in points.iter().zip(&configs) {
-        rows.push(row_of(req, p, &cfg.scenario_toml)?);
+        rows.push(row_of(req, p, &cfg.scenario_toml())?);
     }
     let first = &configs[0];
     let summary = SweepSummary {
@@ -312,7 +340,7 @@ pub fn run(req: &SweepRequest) -> Result<SweepOutcome, AppError> {
 }
 
 /// Point `p`'s row, from its folder's `mc_summary.json`, checked to be the study of this point.
-fn row_of(req: &SweepRequest, p: &Point, scenario_toml: &str) -> Result<SweepRow, AppError> {
+fn row_of(req: &SweepRequest, p: &Point, scenario_toml: &str) -> Result<SweepRow, SweepError> {
     let dir = req.out.join(p.dir_name());
     let missing = |message: String| SweepError::NotCarriedOut {
         dir: dir.clone(),
@@ -323,7 +351,9 @@ fn row_of(req: &SweepRequest, p: &Point, scenario_toml: &str) -> Result<SweepRow
         std::fs::read_to_string(dir.join(name)).map_err(|e| missing(format!("{name}: {e}")))
     };
     if read("scenario.toml")? != scenario_toml {
-        return Err(missing("its scenario.toml is not this point's scenario".into()).into());
+        return Err(missing(
+            "its scenario.toml is not this point's scenario".into(),
+        ));
     }
     let s: serde_json::Value = serde_json::from_str(&read("mc_summary.json")?)
         .map_err(|e| missing(format!("mc_summary.json: {e}")))?;
@@ -332,8 +362,7 @@ fn row_of(req: &SweepRequest, p: &Point, scenario_toml: &str) -> Result<SweepRow
         return Err(missing(format!(
             "its study has {} runs at confidence {}, not {} at {}",
             s["runs"], s["confidence"], runs, confidence
-        ))
-        .into());
+        )));
     }
     let f = |k: &str| s[k].as_f64();
     Ok(SweepRow {

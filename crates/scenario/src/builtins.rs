@@ -68,12 +68,13 @@ mod tests {
     /// `ekfslam-sim`), bit for bit: nobody picked it by hand.
     #[test]
     fn huang_circle_ships_the_draw_of_its_own_seed() {
-        let text = crate::scenario::ScenarioText {
+        let text = crate::ScenarioText {
             name: "huang_circle".into(),
-            base: crate::scenario::load::Base::Builtin,
+            base: crate::Base::Builtin,
             text: scenario("huang_circle").unwrap().to_string(),
         };
-        let cfg = crate::lower::lower(&crate::scenario::load(&text, &[]).unwrap()).unwrap();
+        let cfg = crate::lower::lower(&crate::load(&text, &[]).unwrap(), Path::new("huang_circle"))
+            .unwrap();
         let setup = cfg.sim().unwrap();
         let sim::LandmarkLayout::List(list) = &setup.config.world.landmarks else {
             panic!("huang_circle ships a list layout")

@@ -1,7 +1,8 @@
 //! `--set key.path=value` overrides, and the flags (`--seed`, `--steps`) that set a top-level key. An override is
 //! applied to the parsed TOML document before serde sees it, so it is checked exactly like the file.
 
-use super::load::{ScenarioError, key_parts, key_path};
+use crate::error::ScenarioError;
+use crate::keys::{key_parts, key_path};
 
 /// The most parts a `--set` key may have. The deepest key of the schema has five
 /// (`world.obstacles[0].center.0`); a bound keeps a key of thousands of parts from nesting as many tables, whose

@@ -8,8 +8,8 @@ use std::collections::BTreeMap;
 use ekfslam_datasets::{Warning, freiburg, utias};
 use ekfslam_ekf as ekf;
 
-use crate::lower::{DataFile, FreiburgSetup, UtiasSetup};
-use crate::source::{Sighting, Source, SourceError, StepInput};
+use super::step::{Sighting, Source, SourceError, StepInput};
+use ekfslam_scenario::{DataFile, FreiburgSetup, UtiasSetup};
 
 /// Reads a data file with `read` (from disk) or `parse` (embedded text, named in messages).
 fn read_data<T>(
@@ -402,7 +402,7 @@ mod tests {
 #[cfg(test)]
 mod freiburg_tests {
     use super::*;
-    use crate::lower::{DataFile, FreiburgSetup};
+    use ekfslam_scenario::{DataFile, FreiburgSetup};
 
     #[test]
     fn a_sighted_id_missing_from_world_dat_is_noted_once() {

@@ -21,13 +21,20 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
-use super::{
-    Accumulation, FAINT_RUNS, McOutcome, McRequest, McSummary, McTiming, StepTable, accumulate,
-    prepare, record, run_one, run_seed, write_study_files,
-};
-use crate::app::{self, AppError, VERSION};
-use crate::output;
-use ekfslam_recorder as rec;
+use ekfslam_harness::VERSION;
+use ekfslam_harness::destination::{Outputs, prepare_outputs};
+use ekfslam_harness::filter::{FilterFactory, configured};
+use ekfslam_harness::output;
+use ekfslam_harness::recorder as rec;
+use ekfslam_harness::source::open_source;
+use ekfslam_scenario::{ConfigError, RunConfig, load_config};
+
+use super::accumulation::Accumulation;
+use super::record::record;
+use super::runs::{FAINT_RUNS, accumulate, run_traced};
+use super::study::{McError, Study, run_seed};
+use super::summary::{McSummary, McTiming};
+use super::{McOutcome, StepTable, write_study_files};
 
 /// The accumulator state a shard leaves in its folder.
 pub const STATE_FILE: &str = "mc_state.cbor";
@@ -125,11 +132,13 @@ pub enum ShardError {
     RunsFile { path: PathBuf, message: String },
     #[error("merge --out {0} is one of the shard folders: choose another folder")]
     OutIsShard(PathBuf),
+    #[error(transparent)]
+    Config(#[from] ConfigError),
 }
 
-impl From<ShardError> for AppError {
+impl From<ShardError> for McError {
     fn from(e: ShardError) -> Self {
-        AppError::Shard(Box::new(e))
+        McError::Shard(Box::new(e))
     }
 }
 
@@ -218,9 +227,17 @@ pub struct ShardOutcome {
 
 /// `ekfslam mc … --shard I/N --out DIR`: the shard's runs, their `mc_runs.csv` rows, `scenario.toml`,
 /// `mc_timing.json` and, last, [`STATE_FILE`]. Never recorded (the merge records the study).
-pub fn run_shard(req: &McRequest, shard: Shard) -> Result<ShardOutcome, AppError> {
-    let out = req.out.as_deref().ok_or(ShardError::NoOut)?;
-    let (s, pool) = prepare(req)?;
+pub fn run_shard(
+    s: &RunConfig,
+    filter: &dyn FilterFactory,
+    req: &Study,
+    shard: Shard,
+    outputs: &Outputs,
+) -> Result<ShardOutcome, McError> {
+    let out = outputs.out.as_deref().ok_or(ShardError::NoOut)?;
+    req.check(s)?;
+    open_source(s, run_seed(s.seed, 0))?;
+    let pool = req.pool()?;
     if shard.count > req.runs {
         return Err(ShardError::TooManyShards {
             shard,
@@ -229,13 +246,15 @@ pub fn run_shard(req: &McRequest, shard: Shard) -> Result<ShardOutcome, AppError
         .into());
     }
     let range = shard.runs(req.runs);
-    let (_, files) = app::prepare_outputs(&req.scenario, &s, None, Some(out), true, None)?;
+    let (_, files) = prepare_outputs(s, None, Some(out), true, None)?;
     let mut files = files.ok_or(ShardError::NoOut)?;
     let mut runs_file = files.csv_stream(RUNS_FILE)?;
     let started = Instant::now();
     let acc = accumulate(
-        &s,
+        s,
+        filter,
         req,
+        outputs.progress,
         &pool,
         range.clone(),
         Some(&mut runs_file),
@@ -255,7 +274,7 @@ pub fn run_shard(req: &McRequest, shard: Shard) -> Result<ShardOutcome, AppError
         format_version: STATE_FORMAT_VERSION,
         ekfslam_version: VERSION.to_string(),
         study: StudyKey {
-            scenario_toml: s.scenario_toml.clone(),
+            scenario_toml: s.scenario_toml(),
             scenario: s.name.clone(),
             base_seed: s.seed,
             runs: req.runs,
@@ -276,7 +295,7 @@ pub fn run_shard(req: &McRequest, shard: Shard) -> Result<ShardOutcome, AppError
         message: e.to_string(),
     })?;
     files.finished(runs_file.finish()?);
-    files.text("scenario.toml", &s.scenario_toml)?;
+    files.text("scenario.toml", &s.scenario_toml())?;
     files.json("mc_timing.json", &timing)?;
     // Last, so that its presence means the shard is complete; on failure the shard's other files go too.
     let state_path = out.join(STATE_FILE);
@@ -448,7 +467,7 @@ fn merged_runs_file(shards: &[(PathBuf, ShardHeader)]) -> Result<String, ShardEr
 }
 
 /// `ekfslam merge`: the shards' accumulations merged in run order, finished into the unsharded study's files.
-pub fn merge(req: &MergeRequest) -> Result<McOutcome, AppError> {
+pub fn merge(req: &MergeRequest) -> Result<McOutcome, McError> {
     let out_canon = std::fs::canonicalize(&req.out).ok();
     for d in &req.dirs {
         if out_canon.is_some() && std::fs::canonicalize(d).ok() == out_canon {
@@ -460,7 +479,7 @@ pub fn merge(req: &MergeRequest) -> Result<McOutcome, AppError> {
     let (first_dir, first) = &shards[0];
     let study = first.study.clone();
     let scenario = first_dir.join("scenario.toml");
-    let s = app::load_config(&scenario, None, None, &[])?;
+    let s = load_config(&scenario, &[]).map_err(ShardError::from)?;
     if (s.name.as_str(), s.seed, s.steps) != (study.scenario.as_str(), study.base_seed, study.steps)
     {
         return Err(ShardError::Read {
@@ -472,21 +491,12 @@ pub fn merge(req: &MergeRequest) -> Result<McOutcome, AppError> {
         }
         .into());
     }
-    let mc_req = McRequest {
-        scenario: scenario.clone(),
+    let mc_req = Study {
         runs: study.runs,
         threads: None,
-        seed: None,
         confidence: study.confidence,
-        steps: None,
-        sets: Vec::new(),
-        out: Some(req.out.clone()),
-        sink: req.sink.clone(),
-        no_record: req.no_record,
-        progress: false,
     };
-    let (sink, files) = app::prepare_outputs(
-        &scenario,
+    let (sink, files) = prepare_outputs(
         &s,
         req.sink.as_ref(),
         Some(&req.out),
@@ -538,10 +548,11 @@ pub fn merge(req: &MergeRequest) -> Result<McOutcome, AppError> {
         Some(sink) => {
             // The recording shows the first runs faintly and run 0 in full: carried out again here (the same
             // seeds give the same runs).
+            let filter = configured(&s);
             let faint = (0..FAINT_RUNS.min(study.runs))
-                .map(|i| run_one(&s, i, run_seed(s.seed, i)))
+                .map(|i| run_traced(&s, &filter, i, run_seed(s.seed, i)).map(|(trace, _)| trace))
                 .collect::<Result<Vec<_>, _>>()?;
-            record(&s, sink, study.runs, &faint, &table)?
+            record(&s, &filter, sink, study.runs, &faint, &table)?
         }
         None => None,
     };

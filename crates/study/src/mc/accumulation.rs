@@ -1,16 +1,20 @@
 //! What the runs of a study, or of a slice of it, leave: the per-step accumulators and the study's totals, with
 //! exact sums, so that slices merge into the whole study bit for bit.
 
+use ekfslam_ekf as ekf;
+use ekfslam_eval::verdict;
+use ekfslam_harness::VERSION;
 use ekfslam_scenario::RunConfig;
 use serde::{Deserialize, Serialize};
 
 use super::association::AssociationStudy;
 use super::exact::ExactSum;
-use super::judge::summarise;
-use super::runs::RunTrace;
-use super::steps::{self, QuantileMode, StepTable};
+use super::judge::judge;
+use super::statistic::Statistic;
+use super::steps::{self, QuantileMode, SKETCH_RELATIVE_ACCURACY, StepTable};
 use super::study::Study;
-use super::summary::{BUMPED_SEEDS_LISTED, McSummary};
+use super::summary::{BUMPED_SEEDS_LISTED, McSummary, StatSummary, verdict_rule};
+use super::trace::RunTrace;
 
 /// The study's totals over all runs, reduced in run-index order; the sums are exact, so the totals of disjoint
 /// slices of the runs merge into those of the whole study.
@@ -141,4 +145,75 @@ pub(crate) fn study_of(
     let table = acc.steps.finish();
     let summary = summarise(s, study, base, &mut acc.totals, &table);
     (table, summary)
+}
+
+fn summarise(
+    s: &RunConfig,
+    req: &Study,
+    base: u64,
+    totals: &mut StudyTotals,
+    table: &StepTable,
+) -> McSummary {
+    let averages = Statistic::ALL.map(|st| {
+        totals
+            .averages
+            .iter()
+            .map(|a| a[st.index()])
+            .collect::<Vec<_>>()
+    });
+    let with_data = averages
+        .iter()
+        .filter(|a| a.iter().any(Option::is_some))
+        .count();
+    let level = verdict::family_level(1.0 - req.confidence, with_data);
+    let statistics: Vec<StatSummary> = Statistic::ALL
+        .iter()
+        .zip(&averages)
+        .map(|(st, a)| {
+            judge(
+                *st,
+                &table.judged(*st),
+                table.steps_with_missing_runs(*st),
+                a,
+                level,
+            )
+        })
+        .collect();
+    let verdict = verdict::overall(&statistics.iter().map(|s| s.verdict).collect::<Vec<_>>());
+    let get = |st: Statistic| &statistics[st.index()];
+    let rms = |(sum, n): &(ExactSum, usize)| (*n > 0).then(|| (sum.value() / *n as f64).sqrt());
+    let ([ax, ay], n) = &totals.landmark_abs;
+    let mae = (*n > 0).then(|| [ax.value() / *n as f64, ay.value() / *n as f64]);
+    let (lo, hi) =
+        ekf::nees::average_bounds(3.0 * req.runs as f64, req.runs.max(1), req.confidence);
+    McSummary {
+        scenario: s.name.clone(),
+        runs: req.runs,
+        confidence: req.confidence,
+        base_seed: base,
+        dof: 3,
+        bounds: [lo, hi],
+        anees_pose: get(Statistic::PoseNees).anees,
+        anees_pose_median: get(Statistic::PoseNees).anees_median,
+        anees_position: get(Statistic::PositionNees).anees,
+        anees_position_median: get(Statistic::PositionNees).anees_median,
+        anees_map_per_dof: get(Statistic::MapNees).anees_per_dof,
+        anees_map_median_per_dof: get(Statistic::MapNees).anees_median_per_dof,
+        mean_nis_per_dof: get(Statistic::Nis).anees_per_dof,
+        median_nis_per_dof: get(Statistic::Nis).anees_median_per_dof,
+        fraction_in_bounds: get(Statistic::PoseNees).fraction_in_bounds,
+        verdict,
+        rule: verdict_rule(req.confidence),
+        quantiles: table.mode,
+        quantile_relative_accuracy: (table.mode == QuantileMode::Sketch)
+            .then_some(SKETCH_RELATIVE_ACCURACY),
+        position_rmse_m: rms(&totals.position_sq),
+        heading_rmse_rad: rms(&totals.heading_sq),
+        landmark_mae_m: mae,
+        runs_with_bumps: totals.runs_with_bumps,
+        bumped_seeds: totals.bumped_seeds.clone(),
+        association: totals.association.summary(&statistics, level),
+        statistics,
+        version: VERSION,
+    }
 }

@@ -5,9 +5,10 @@ use serde::{Deserialize, Serialize};
 
 use super::exact::ExactSum;
 use super::judge::judge;
-use super::runs::RunTrace;
+use super::statistic::Statistic;
 use super::steps::{self, QuantileMode};
-use super::summary::{McAssociation, StatSummary, Statistic};
+use super::summary::{McAssociation, StatSummary};
+use super::trace::RunTrace;
 
 /// What a study's association summary takes from its first associating run.
 #[derive(Serialize, Deserialize)]

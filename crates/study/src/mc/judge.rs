@@ -1,30 +1,10 @@
-//! Each statistic judged (the verdict from `ekfslam-eval`, the per-step picture described), and the study's
-//! summary.
+//! One statistic judged: the verdict from `ekfslam-eval`, the per-step picture described.
 
-use ekfslam_ekf as ekf;
 use ekfslam_eval::verdict;
-use ekfslam_harness::VERSION;
 use ekfslam_harness::metrics::mean;
-use ekfslam_scenario::RunConfig;
 
-use super::accumulation::StudyTotals;
-use super::exact::ExactSum;
-use super::steps::{QuantileMode, SKETCH_RELATIVE_ACCURACY, StepTable};
-use super::study::Study;
-use super::summary::{McSummary, StatSummary, Statistic, Verdict, verdict_rule};
-
-/// One step of a statistic with a value: the average across runs and its bounds.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct JudgedStep {
-    pub step: u64,
-    pub mean: f64,
-    pub lo: f64,
-    pub hi: f64,
-    /// Median over the runs, in the unit of `mean`.
-    pub median: Option<f64>,
-    /// Mean dof per contributing run.
-    pub dof_per_run: f64,
-}
+use super::statistic::{JudgedStep, Statistic};
+use super::summary::{StatSummary, Verdict};
 
 /// One statistic judged: the verdict from the per-run averages ([`verdict_rule`]), the per-step picture described.
 pub fn judge(
@@ -74,76 +54,5 @@ pub fn judge(
         p_value: test.p_value,
         level,
         verdict,
-    }
-}
-
-pub(crate) fn summarise(
-    s: &RunConfig,
-    req: &Study,
-    base: u64,
-    totals: &mut StudyTotals,
-    table: &StepTable,
-) -> McSummary {
-    let averages = Statistic::ALL.map(|st| {
-        totals
-            .averages
-            .iter()
-            .map(|a| a[st.index()])
-            .collect::<Vec<_>>()
-    });
-    let with_data = averages
-        .iter()
-        .filter(|a| a.iter().any(Option::is_some))
-        .count();
-    let level = verdict::family_level(1.0 - req.confidence, with_data);
-    let statistics: Vec<StatSummary> = Statistic::ALL
-        .iter()
-        .zip(&averages)
-        .map(|(st, a)| {
-            judge(
-                *st,
-                &table.judged(*st),
-                table.steps_with_missing_runs(*st),
-                a,
-                level,
-            )
-        })
-        .collect();
-    let verdict = verdict::overall(&statistics.iter().map(|s| s.verdict).collect::<Vec<_>>());
-    let get = |st: Statistic| &statistics[st.index()];
-    let rms = |(sum, n): &(ExactSum, usize)| (*n > 0).then(|| (sum.value() / *n as f64).sqrt());
-    let ([ax, ay], n) = &totals.landmark_abs;
-    let mae = (*n > 0).then(|| [ax.value() / *n as f64, ay.value() / *n as f64]);
-    let (lo, hi) =
-        ekf::nees::average_bounds(3.0 * req.runs as f64, req.runs.max(1), req.confidence);
-    McSummary {
-        scenario: s.name.clone(),
-        runs: req.runs,
-        confidence: req.confidence,
-        base_seed: base,
-        dof: 3,
-        bounds: [lo, hi],
-        anees_pose: get(Statistic::PoseNees).anees,
-        anees_pose_median: get(Statistic::PoseNees).anees_median,
-        anees_position: get(Statistic::PositionNees).anees,
-        anees_position_median: get(Statistic::PositionNees).anees_median,
-        anees_map_per_dof: get(Statistic::MapNees).anees_per_dof,
-        anees_map_median_per_dof: get(Statistic::MapNees).anees_median_per_dof,
-        mean_nis_per_dof: get(Statistic::Nis).anees_per_dof,
-        median_nis_per_dof: get(Statistic::Nis).anees_median_per_dof,
-        fraction_in_bounds: get(Statistic::PoseNees).fraction_in_bounds,
-        verdict,
-        rule: verdict_rule(req.confidence),
-        quantiles: table.mode,
-        quantile_relative_accuracy: (table.mode == QuantileMode::Sketch)
-            .then_some(SKETCH_RELATIVE_ACCURACY),
-        position_rmse_m: rms(&totals.position_sq),
-        heading_rmse_rad: rms(&totals.heading_sq),
-        landmark_mae_m: mae,
-        runs_with_bumps: totals.runs_with_bumps,
-        bumped_seeds: totals.bumped_seeds.clone(),
-        association: totals.association.summary(&statistics, level),
-        statistics,
-        version: VERSION,
     }
 }

@@ -25,24 +25,27 @@ mod judge;
 mod record;
 mod runs;
 pub mod shard;
+mod statistic;
 mod steps;
 mod study;
 mod summary;
 mod text;
+mod trace;
 
 pub(crate) use accumulation::study_of;
-pub use judge::{JudgedStep, judge};
+pub use judge::judge;
 pub use runs::RUN_BLOCK;
-pub(crate) use runs::{RunTrace, run_traced};
+pub use statistic::{JudgedStep, Statistic, StepStat};
 pub use steps::{EXACT_QUANTILE_BUDGET, QuantileMode, SKETCH_RELATIVE_ACCURACY, StepTable};
 pub use study::{
     DEFAULT_CONFIDENCE, MAX_RUNS, MAX_THREADS, McError, Study, check_study, check_threads, run_seed,
 };
 pub use summary::{
-    BUMPED_SEEDS_LISTED, McAssociation, McSummary, McTiming, RunRow, StatSummary, Statistic,
-    StepStat, Verdict, verdict_rule,
+    BUMPED_SEEDS_LISTED, McAssociation, McSummary, McTiming, RunRow, StatSummary, Verdict,
+    verdict_rule,
 };
 pub use text::format_summary;
+pub(crate) use trace::{RunTrace, run_traced};
 
 use std::path::PathBuf;
 use std::time::Instant;

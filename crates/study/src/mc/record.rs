@@ -8,10 +8,10 @@ use ekfslam_harness::runner::{self, RunOptions};
 use ekfslam_harness::source::make_source;
 use ekfslam_scenario::RunConfig;
 
-use super::runs::RunTrace;
+use super::statistic::Statistic;
 use super::steps::StepTable;
 use super::study::McError;
-use super::summary::Statistic;
+use super::trace::RunTrace;
 
 /// The Rerun view of a study: per-step averages with bounds, a few runs faintly behind, and run 0 in full.
 pub(crate) fn record(

@@ -31,9 +31,10 @@ use ekfslam_scenario::{ConfigError, RunConfig, load_config};
 
 use super::accumulation::Accumulation;
 use super::record::record;
-use super::runs::{FAINT_RUNS, accumulate, run_traced};
+use super::runs::accumulate;
 use super::study::{McError, Study, run_seed};
 use super::summary::{McSummary, McTiming};
+use super::trace::{FAINT_RUNS, run_traced};
 use super::{McOutcome, StepTable, write_study_files};
 
 /// The accumulator state a shard leaves in its folder.
@@ -134,11 +135,26 @@ pub enum ShardError {
     OutIsShard(PathBuf),
     #[error(transparent)]
     Config(#[from] ConfigError),
+    /// The study itself failed (a run, a file, the recording); boxed, as it is large.
+    #[error(transparent)]
+    Study(Box<McError>),
 }
 
-impl From<ShardError> for McError {
-    fn from(e: ShardError) -> Self {
-        McError::Shard(Box::new(e))
+impl From<McError> for ShardError {
+    fn from(e: McError) -> Self {
+        Self::Study(Box::new(e))
+    }
+}
+
+impl From<output::OutputError> for ShardError {
+    fn from(e: output::OutputError) -> Self {
+        McError::from(e).into()
+    }
+}
+
+impl From<rec::RecorderError> for ShardError {
+    fn from(e: rec::RecorderError) -> Self {
+        McError::from(e).into()
     }
 }
 
@@ -233,17 +249,16 @@ pub fn run_shard(
     req: &Study,
     shard: Shard,
     outputs: &Outputs,
-) -> Result<ShardOutcome, McError> {
+) -> Result<ShardOutcome, ShardError> {
     let out = outputs.out.as_deref().ok_or(ShardError::NoOut)?;
     req.check(s)?;
-    open_source(s, run_seed(s.seed, 0))?;
+    open_source(s, run_seed(s.seed, 0)).map_err(McError::from)?;
     let pool = req.pool()?;
     if shard.count > req.runs {
         return Err(ShardError::TooManyShards {
             shard,
             runs: req.runs,
-        }
-        .into());
+        });
     }
     let range = shard.runs(req.runs);
     let (_, files) = prepare_outputs(s, None, Some(out), true, None)?;
@@ -467,11 +482,11 @@ fn merged_runs_file(shards: &[(PathBuf, ShardHeader)]) -> Result<String, ShardEr
 }
 
 /// `ekfslam merge`: the shards' accumulations merged in run order, finished into the unsharded study's files.
-pub fn merge(req: &MergeRequest) -> Result<McOutcome, McError> {
+pub fn merge(req: &MergeRequest) -> Result<McOutcome, ShardError> {
     let out_canon = std::fs::canonicalize(&req.out).ok();
     for d in &req.dirs {
         if out_canon.is_some() && std::fs::canonicalize(d).ok() == out_canon {
-            return Err(ShardError::OutIsShard(req.out.clone()).into());
+            return Err(ShardError::OutIsShard(req.out.clone()));
         }
     }
     let shards = gather(&req.dirs)?;
@@ -479,7 +494,7 @@ pub fn merge(req: &MergeRequest) -> Result<McOutcome, McError> {
     let (first_dir, first) = &shards[0];
     let study = first.study.clone();
     let scenario = first_dir.join("scenario.toml");
-    let s = load_config(&scenario, &[]).map_err(ShardError::from)?;
+    let s = load_config(&scenario, &[])?;
     if (s.name.as_str(), s.seed, s.steps) != (study.scenario.as_str(), study.base_seed, study.steps)
     {
         return Err(ShardError::Read {
@@ -488,8 +503,7 @@ pub fn merge(req: &MergeRequest) -> Result<McOutcome, McError> {
                 "does not load back to the study of its state (scenario {:?}, seed {}, {} steps)",
                 study.scenario, study.base_seed, study.steps
             ),
-        }
-        .into());
+        });
     }
     let mc_req = Study {
         runs: study.runs,
@@ -514,8 +528,7 @@ pub fn merge(req: &MergeRequest) -> Result<McOutcome, McError> {
             return Err(ShardError::Read {
                 path: dir.join(STATE_FILE),
                 message: "changed while the merge read it".into(),
-            }
-            .into());
+            });
         }
         seconds += state.seconds;
         threads = threads.max(state.threads);

@@ -26,8 +26,7 @@ use sketches_ddsketch::{Config as SketchConfig, DDSketch};
 use ekfslam_harness::metrics::StepRow;
 
 use super::exact::ExactSum;
-use super::judge::JudgedStep;
-use super::summary::{Statistic, StepStat};
+use super::statistic::{JudgedStep, Statistic, StepStat};
 
 /// Values a study may keep for exact quantiles (runs × steps × statistics): 4 Mi values, 32 MiB.
 pub const EXACT_QUANTILE_BUDGET: u128 = 1 << 22;

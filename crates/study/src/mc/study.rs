@@ -40,9 +40,6 @@ pub enum McError {
     Output(#[from] OutputError),
     #[error(transparent)]
     Recorder(#[from] RecorderError),
-    /// Boxed: its messages carry several paths.
-    #[error(transparent)]
-    Shard(Box<super::shard::ShardError>),
 }
 
 /// The most runs of one study (`--runs`): ten times the largest study measured (10⁵ runs of the square), and a

@@ -6,6 +6,7 @@ mod association;
 mod cli;
 mod compare;
 mod datasets;
+mod filter_seam;
 mod hostile;
 mod installed;
 mod mc;

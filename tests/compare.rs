@@ -279,14 +279,10 @@ fn a_data_set_is_compared_in_one_run_and_the_ideal_reference_needs_its_truth() {
     );
 }
 
-/// Huang et al.'s result on the shipped map (50 runs, `EKFSLAM_FULL_TESTS=1`): the standard EKF's pose ANEES is at
-/// least 5× the ideal EKF's, FEJ's and OC's at most a third of the standard one's. (The third bar, the ideal EKF
-/// inside its bounds for 80 % of the steps, is not met on this map: 41 %; README, "Comparing filter variants".)
-#[test]
-fn on_huang_circle_fej_and_oc_stay_near_the_ideal_filter_while_the_standard_ekf_does_not() {
-    if !full() {
-        return;
-    }
+/// Huang et al.'s result on the shipped map: the standard EKF's pose ANEES is at least 5× the ideal EKF's, FEJ's and
+/// OC's at most a third of the standard one's, over `runs` runs of the whole 2500-step circle (the standard EKF's
+/// optimism grows with time, so the steps are not cut).
+fn fej_and_oc_stay_near_the_ideal_filter_while_the_standard_ekf_does_not(runs: usize) {
     let dir = tmp();
     let s = compare(
         dir.path(),
@@ -295,7 +291,7 @@ fn on_huang_circle_fej_and_oc_stay_near_the_ideal_filter_while_the_standard_ekf_
             "--filters",
             "ekf,fej,oc,ideal",
             "--runs",
-            "50",
+            &runs.to_string(),
         ],
         &dir.path().join("cmp"),
     );
@@ -303,4 +299,19 @@ fn on_huang_circle_fej_and_oc_stay_near_the_ideal_filter_while_the_standard_ekf_
     assert!(anees("ekf") >= 5.0 * anees("ideal"), "{s:#}");
     assert!(anees("fej") <= anees("ekf") / 3.0, "{s:#}");
     assert!(anees("oc") <= anees("ekf") / 3.0, "{s:#}");
+}
+
+/// The headline result in every CI run: the full study's bars on its first 10 runs (the same seeds; fewer runs
+/// only widen the averages' spread, so the bars are the full study's, not loosened).
+#[test]
+fn on_huang_circle_fej_and_oc_stay_near_the_ideal_filter_while_the_standard_ekf_does_not() {
+    fej_and_oc_stay_near_the_ideal_filter_while_the_standard_ekf_does_not(10);
+}
+
+/// The same at the study's published size, 50 runs.
+#[test]
+#[ignore = "full suite (EKFSLAM_FULL_TESTS=1 cargo test -- --include-ignored): 50 runs of 2500 steps per filter"]
+fn on_huang_circle_at_50_runs_fej_and_oc_stay_near_the_ideal_filter_while_the_standard_ekf_does_not()
+ {
+    fej_and_oc_stay_near_the_ideal_filter_while_the_standard_ekf_does_not(50);
 }

@@ -42,10 +42,8 @@ fn symmetry_and_min_eigenvalue(cov: &DMatrix<f64>) -> (f64, f64) {
 }
 
 #[test]
+#[ignore = "full suite (EKFSLAM_FULL_TESTS=1 cargo test -- --include-ignored): about a minute in the dev profile"]
 fn a_long_loop_closure_run_with_clutter_keeps_its_covariance_sound_and_its_memory_flat() {
-    if !full() {
-        return; // EKFSLAM_FULL_TESTS=1: about a minute in the dev profile
-    }
     let path = std::path::Path::new("loop_closure");
     let cfg =
         load_config(path, &locate::overrides(None, Some(STEPS), &soak_sets())).expect("loads");

@@ -1,6 +1,6 @@
 //! Individual compatibility and the chi-square gates.
 
-use super::{AssociationError, Decision, Predictions, Rejection, check_finite};
+use super::scan::{AssociationError, Decision, Predictions, Rejection, check_finite};
 use crate::nees::chi2_quantile;
 use crate::{DMatrix, DVector, Matrix2, Real, Vector2};
 

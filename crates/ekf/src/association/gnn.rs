@@ -1,6 +1,6 @@
 //! Global nearest neighbour: the optimal assignment over the gated pairs, by Kuhn-Munkres (`pathfinding`).
 
-use super::IndividualTable;
+use super::gating::IndividualTable;
 use pathfinding::prelude::{Matrix, kuhn_munkres};
 
 /// Minimises `sum over pairs of d^2 + pair_gate * (number of unpaired observations)` over assignments in which

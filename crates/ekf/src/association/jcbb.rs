@@ -13,7 +13,8 @@
 //! the pair's own individual `d^2` (a marginal of the same Gaussian). Landmarks are tried nearest first, so good
 //! hypotheses are found early, which matters when the node budget runs out.
 
-use super::{AssociationError, Gates, IndividualTable, Predictions, joint_d2};
+use super::gating::{Gates, IndividualTable, joint_d2};
+use super::scan::{AssociationError, Predictions};
 use crate::Real;
 
 pub(crate) struct JcbbResult {

@@ -1,6 +1,6 @@
 //! Greedy nearest neighbour.
 
-use super::IndividualTable;
+use super::gating::IndividualTable;
 
 /// Pairs the individually gated pair with the globally smallest `d^2` first, then the smallest among the
 /// observations and landmarks still free, until none is left; each landmark and observation is used at most once.

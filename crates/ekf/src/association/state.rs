@@ -1,6 +1,6 @@
 //! [`Predictions`] over an EKF-SLAM state `[x, y, theta, m1x, m1y, ...]` and its covariance.
 
-use super::{AssociationError, Predictions, check_finite};
+use super::scan::{AssociationError, Predictions, check_finite};
 use crate::models::{innovation, predict_measurement};
 use crate::{DMatrix, DVector, Matrix2, Measurement, Real, Vector2, Vector3};
 use nalgebra::{Matrix2x5, Matrix5};

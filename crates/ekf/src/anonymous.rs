@@ -10,21 +10,25 @@
 //! 3. **manage** the map: the [`LandmarkManager`] ends the scan with the paired slots as seen and the landmarks
 //!    the PREDICTED state puts inside [`ViewLimits`] as expected (before the correction: what the filter could
 //!    know when it looked); the slots it removes leave the state by exact marginalisation
-//!    ([`remove_landmarks`]), and the scan's new landmarks enter as tentative.
+//!    ([`crate::landmarks::remove_landmarks`]), and the scan's new landmarks enter as tentative.
 //!
-//! An update without observations is not a scan (the sensor did not fire, or a data set has no measurement in
-//! that step): it changes nothing here. Landmark ids are the filter's: 0, 1, ... in order of creation, never reused, so a removed landmark's id is
-//! never given to another one. Every fallible step runs before the state changes, so an error leaves the filter
-//! as it was.
+//! [`Anonymous::plan`] decides steps 1 and 3 on the predicted state, so that every fallible step runs before
+//! the state changes and an error leaves the filter as it was; the filter then corrects and removes the slots,
+//! and [`Anonymous::commit`] ends the scan. An update without observations is not a scan (the sensor did not
+//! fire, or a data set has no measurement in that step): it changes nothing here ([`no_scan`]). Landmark ids
+//! are the filter's: 0, 1, ... in order of creation, never reused, so a removed landmark's id is never given to
+//! another one.
 
-use std::collections::HashSet;
+use std::collections::HashMap;
 
-use crate::association::{AssociationError, Associator, Decision, StatePredictions};
-use crate::filter::{Linearisation, validated_noise};
-use crate::landmarks::{LandmarkManager, Status, in_view, remove_landmarks};
+use crate::association::{
+    AssociationError, Associator, Decision, ScanAssociation, StatePredictions,
+};
+use crate::landmarks::{LandmarkManager, Status, in_view};
+use crate::validate::validated_noise;
 use crate::{
-    AnonymousAssociation, AssociationDecision, AssociationReport, EkfSlam, FilterError,
-    LandmarkStatus, Measurement, MeasurementNoise, Observation, Outcome, RejectReason,
+    AnonymousAssociation, AssociationDecision, AssociationReport, DMatrix, DVector, FilterError,
+    LandmarkStatus, Measurement, MeasurementNoise, Observation, Outcome, Real, RejectReason,
     UpdateReport, ViewLimits,
 };
 
@@ -80,26 +84,32 @@ impl Anonymous {
     }
 }
 
-impl EkfSlam {
-    /// The update of an anonymous filter (module documentation); `anon` is this filter's, taken out for the call.
-    pub(crate) fn update_anonymous(
-        &mut self,
-        anon: &mut Anonymous,
+/// What association and management decided for one scan, before the state changes.
+pub(crate) struct ScanPlan {
+    /// The scan with the filter's ids written in: the landmark paired with, or a new id; `None` for the
+    /// rejected. What the known-id update corrects with.
+    pub observations: Vec<Observation>,
+    /// The slots that leave the state at the end of the scan, ascending.
+    pub removed_slots: Vec<usize>,
+    scan: ScanAssociation,
+    /// The manager after the scan (without the scan's new landmarks, added on commit).
+    manager: LandmarkManager,
+    next_id: u64,
+    removed: Vec<u64>,
+    confirmed: Vec<u64>,
+}
+
+impl Anonymous {
+    /// Steps 1 and 3 of the module documentation, decided on the predicted state (`mean`, `cov_lower` whose
+    /// lower triangle is Sigma's, `ids` in slot order) before anything changes.
+    pub(crate) fn plan(
+        &self,
+        mean: &DVector<Real>,
+        cov_lower: &DMatrix<Real>,
+        ids: &[u64],
         obs: &[Observation],
-    ) -> Result<UpdateReport, FilterError> {
-        let step = self.step();
-        if obs.is_empty() {
-            // No scan: a step in which the sensor reported nothing (it did not fire, or a data set has no
-            // measurement at that time) neither ages tentative landmarks nor counts as a search.
-            let mut report = self.update_with(obs, Linearisation::Estimate)?;
-            report.association = Some(AssociationReport {
-                decisions: Vec::new(),
-                stats: Default::default(),
-                confirmed: Vec::new(),
-                removed: Vec::new(),
-            });
-            return Ok(report);
-        }
+        step: u64,
+    ) -> Result<ScanPlan, FilterError> {
         let noises = obs
             .iter()
             .enumerate()
@@ -107,23 +117,22 @@ impl EkfSlam {
             .collect::<Result<Vec<MeasurementNoise>, _>>()?;
         let z: Vec<Measurement> = obs.iter().map(|o| o.z).collect();
         let failed = |source| FilterError::Association { step, source };
-        let predictions =
-            StatePredictions::new(&self.mean, self.cov.lower(), &z, |i, h| noises[i].cov_at(h))
-                .map_err(failed)?;
-        let scan = anon.associator.associate(&predictions).map_err(failed)?;
+        let predictions = StatePredictions::new(mean, cov_lower, &z, |i, h| noises[i].cov_at(h))
+            .map_err(failed)?;
+        let scan = self.associator.associate(&predictions).map_err(failed)?;
 
         // The filter's ids for the pairings and the new landmarks; `None` for the rejected.
-        let mut next_id = anon.next_id;
-        let mut ids = Vec::with_capacity(obs.len());
+        let mut next_id = self.next_id;
+        let mut filter_ids = Vec::with_capacity(obs.len());
         for d in &scan.decisions {
-            ids.push(match *d {
-                Decision::Paired { landmark, .. } => Some(*self.ids.get(landmark).ok_or(
-                    failed(AssociationError::DimensionMismatch {
+            filter_ids.push(match *d {
+                Decision::Paired { landmark, .. } => Some(*ids.get(landmark).ok_or(failed(
+                    AssociationError::DimensionMismatch {
                         what: "paired landmark slot",
-                        expected: self.ids.len(),
+                        expected: ids.len(),
                         found: landmark,
-                    }),
-                )?),
+                    },
+                ))?),
                 Decision::NewLandmark => {
                     next_id += 1;
                     Some(next_id - 1)
@@ -134,65 +143,70 @@ impl EkfSlam {
 
         // Management decided before the correction (it needs only the slots seen and those expected in view),
         // so that nothing can fail once the state has changed.
-        let v = anon.view;
-        let expected = in_view(&self.mean, v.min_range, v.max_range, v.fov);
+        let v = self.view;
+        let expected = in_view(mean, v.min_range, v.max_range, v.fov);
         let seen: Vec<usize> = scan.pairings().iter().map(|&(_, slot)| slot).collect();
-        let mut manager = anon.manager.clone();
+        let mut manager = self.manager.clone();
         let changes = manager.end_scan(&seen, &expected)?;
-        let (kept_mean, kept_cov) = (self.mean.clone(), self.cov.clone());
-        let removed: Vec<u64> = changes.removed.iter().map(|&s| self.ids[s]).collect();
-        let confirmed: Vec<u64> = changes.confirmed.iter().map(|&s| self.ids[s]).collect();
+        let removed: Vec<u64> = changes.removed.iter().map(|&s| ids[s]).collect();
+        let confirmed: Vec<u64> = changes.confirmed.iter().map(|&s| ids[s]).collect();
 
-        let rewritten: Vec<Observation> = obs
+        let observations = obs
             .iter()
-            .zip(&ids)
+            .zip(&filter_ids)
             .map(|(o, &id)| Observation { id, ..*o })
             .collect();
-        let mut report = self.update_with(&rewritten, Linearisation::Estimate)?;
+        Ok(ScanPlan {
+            observations,
+            removed_slots: changes.removed,
+            scan,
+            manager,
+            next_id,
+            removed,
+            confirmed,
+        })
+    }
 
-        if !changes.removed.is_empty() {
-            // removing rows and columns keeps the lower triangle below the diagonal (slots stay in order)
-            match remove_landmarks(&self.mean, self.cov.lower(), &changes.removed) {
-                Ok((mean, cov)) => {
-                    (self.mean, self.cov) =
-                        (mean, crate::symmetric::SymmetricLower::from_lower(cov))
-                }
-                Err(e) => {
-                    // Cannot happen (the manager's slots are the state's); undo the correction all the same.
-                    self.restore(kept_mean, kept_cov, report.initialised);
-                    return Err(e.into());
-                }
-            }
-            let gone: HashSet<u64> = removed.iter().copied().collect();
-            self.ids.retain(|id| !gone.contains(id));
-            self.slots = self
-                .ids
-                .iter()
-                .enumerate()
-                .map(|(s, &id)| (id, s))
-                .collect();
-        }
+    /// Ends the scan once the state has been corrected (and `plan.removed_slots` removed): the scan's
+    /// `report.initialised` new landmarks enter the manager as tentative, and `report` gets each observation's
+    /// slot in the state now (`slots`), the rejections of the association, and the [`AssociationReport`].
+    pub(crate) fn commit(
+        &mut self,
+        plan: ScanPlan,
+        report: &mut UpdateReport,
+        slots: &HashMap<u64, usize>,
+    ) {
+        let ScanPlan {
+            observations,
+            scan,
+            mut manager,
+            next_id,
+            removed,
+            confirmed,
+            ..
+        } = plan;
         for _ in 0..report.initialised {
             manager.add();
         }
-        anon.manager = manager;
-        anon.next_id = next_id;
+        self.manager = manager;
+        self.next_id = next_id;
 
         let status = |id: u64| {
-            self.slots
+            slots
                 .get(&id)
-                .and_then(|&slot| anon.status(slot))
+                .and_then(|&slot| self.status(slot))
                 .unwrap_or(LandmarkStatus::Removed)
         };
-        let mut decisions = Vec::with_capacity(obs.len());
-        for ((r, d), id) in report
+        let mut decisions = Vec::with_capacity(observations.len());
+        for ((r, d), o) in report
             .observations
             .iter_mut()
             .zip(&scan.decisions)
-            .zip(&ids)
+            .zip(&observations)
         {
-            r.slot = id.and_then(|id| self.slots.get(&id).copied());
-            decisions.push(match (*d, *id) {
+            let id = o.id;
+            r.slot = id.and_then(|id| slots.get(&id).copied());
+            decisions.push(match (*d, id) {
                 (Decision::Paired { d2, .. }, Some(id)) => AssociationDecision::Paired {
                     landmark: id,
                     d2,
@@ -216,21 +230,16 @@ impl EkfSlam {
             confirmed,
             removed,
         });
-        Ok(report)
     }
+}
 
-    /// Puts back the state before an update that added `added` landmarks (an internal failure after commit).
-    fn restore(
-        &mut self,
-        mean: crate::DVector<crate::Real>,
-        cov: crate::symmetric::SymmetricLower,
-        added: usize,
-    ) {
-        self.mean = mean;
-        self.cov = cov;
-        let keep = self.ids.len().saturating_sub(added);
-        for id in self.ids.drain(keep..) {
-            self.slots.remove(&id);
-        }
+/// The association report of an update without observations: not a scan (the sensor did not fire, or a data
+/// set has no measurement in that step), so it neither ages tentative landmarks nor counts as a search.
+pub(crate) fn no_scan() -> AssociationReport {
+    AssociationReport {
+        decisions: Vec::new(),
+        stats: Default::default(),
+        confirmed: Vec::new(),
+        removed: Vec::new(),
     }
 }

@@ -65,8 +65,7 @@ impl Measurement {
 /// - a re-observation: at the filter's own predicted measurement `h(x)` (sequential mode: the state as corrected
 ///   by the observations fused before it in the step; batch mode: the predicted state);
 /// - a landmark seen for the first time: at the measured `z` (no prediction exists);
-/// - the truth-linearised entry points ([`crate::EkfSlam::predict_linearised_at`] /
-///   [`crate::EkfSlam::update_linearised_at`]): at the true measurement `h(x_true)`, as the simulator draws it.
+/// - the ideal reference ([`crate::IdealEkf`]): at the true measurement `h(x_true)`, as the simulator draws it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum MeasurementNoise {
     /// A constant `Q` (Freiburg, Cartesian sensors). Must be symmetric positive semi-definite.
@@ -195,5 +194,21 @@ impl FilterConfig {
             landmark_init: LandmarkInit::CrossCovariance,
             association: Association::KnownIds,
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn measurement_kinds_round_trip_through_vectors() {
+        let z = Measurement::RangeBearing {
+            range: 2.0,
+            bearing: 0.5,
+        };
+        assert_eq!(z.with_vector(&z.vector()), z);
+        let z = Measurement::Cartesian { x: -1.0, y: 3.0 };
+        assert_eq!(z.with_vector(&z.vector()), z);
     }
 }

@@ -26,9 +26,11 @@ use std::collections::HashMap;
 
 use nalgebra::Cholesky;
 
-use crate::filter::{MotionLinearisation, robot_motion};
+use crate::kind::FilterKind;
 use crate::known_id::{self, Innovation, Used};
-use crate::variant::{FilterKind, SlamFilter, own_state};
+use crate::linearisation::AtEstimate;
+use crate::predict::robot_motion;
+use crate::slam_filter::{SlamFilter, own_state};
 use crate::{
     Control, DMatrix, DVector, FilterConfig, FilterError, LandmarkInit, Matrix2, Matrix3,
     Observation, Real, UpdateMode, UpdateReport, Vector2, Vector3, models, wrap_angle,
@@ -90,8 +92,7 @@ impl EifSlam {
     fn predict_eif(&mut self, u: &Control) -> Result<(), FilterError> {
         let step = self.step + 1;
         let pose = self.mean.fixed_rows::<3>(0).into_owned();
-        let (predicted, g, added) =
-            robot_motion(&self.config, &pose, u, MotionLinearisation::Estimate, step)?;
+        let (predicted, g, added) = robot_motion(&self.config, &pose, u, &AtEstimate, step)?;
         // G_r^-1: G_r = [1 0 -dy; 0 1 dx; 0 0 1] for both motion models
         let (dx, dy) = (g[(1, 2)], -g[(0, 2)]);
         let g_inv = Matrix3::new(1.0, 0.0, dy, 0.0, 1.0, -dx, 0.0, 0.0, 1.0);

@@ -25,11 +25,16 @@
 
 use std::collections::HashMap;
 
-use crate::filter::{Linearisation, MotionLinearisation};
-use crate::variant::{FilterKind, SlamFilter, delegate_state};
+use crate::corrector::OneStep;
+use crate::kind::FilterKind;
+use crate::linearisation::{
+    Correcting, MeasurementLinearisation, MotionLinearisation, Moving, across_displacement,
+};
+use crate::models::{self, MeasurementPrediction};
+use crate::slam_filter::{SlamFilter, delegate_state};
 use crate::{
-    Control, EkfSlam, FilterConfig, FilterError, Matrix3, Observation, Outcome, Real, UpdateReport,
-    Vector2, Vector3,
+    Control, EkfSlam, FilterConfig, FilterError, Matrix2, Matrix3, Observation, Outcome, Real,
+    UpdateReport, Vector2, Vector3,
 };
 
 /// EKF-SLAM with first-estimates Jacobians.
@@ -69,18 +74,30 @@ impl SlamFilter for FejEkf {
         self.core.predict(u)
     }
     fn update(&mut self, obs: &[Observation]) -> Result<UpdateReport, FilterError> {
-        self.core
-            .update(obs, |pose, landmark| Linearisation::Points {
-                pose,
-                landmark,
-            })
+        self.core.update(obs, first_estimates)
     }
     delegate_state!(core.inner);
 }
 
+/// `H` of a re-observation at the propagated pose and the landmark's first estimate; a landmark new in prior
+/// mode, and `Q`, at the estimate.
+fn first_estimates(
+    anchors: &Anchors<'_>,
+    o: &Correcting<'_>,
+) -> Result<(MeasurementPrediction, Matrix2<Real>), FilterError> {
+    if o.is_new {
+        return Ok(o.at_estimate());
+    }
+    let first = anchors.point(o.id, o.step)?;
+    Ok((
+        models::predict_measurement(o.z, &anchors.pose, &first),
+        o.q(),
+    ))
+}
+
 /// What the FEJ- and the OC-EKF share: an [`EkfSlam`] whose motion Jacobian spans the step between the
 /// propagated positions, and whose measurement Jacobians use the propagated pose and a point recorded for
-/// each landmark when it entered the state (how they use them is the variant's [`Linearisation`]).
+/// each landmark when it entered the state (how they use them is the variant's [`AnchoredCorrection`]).
 #[derive(Clone, Debug)]
 pub(crate) struct Anchored {
     pub(crate) inner: EkfSlam,
@@ -90,9 +107,57 @@ pub(crate) struct Anchored {
     points: HashMap<u64, Vector2<Real>>,
 }
 
-/// The update's [`Linearisation`] from the propagated pose and the landmarks' recorded points.
-pub(crate) type Linearise =
-    for<'a> fn(Vector3<Real>, &'a dyn Fn(u64) -> Option<Vector2<Real>>) -> Linearisation<'a>;
+/// Where FEJ and OC anchor their measurement Jacobians: the propagated pose and the landmarks' recorded points.
+pub(crate) struct Anchors<'a> {
+    pub pose: Vector3<Real>,
+    points: &'a HashMap<u64, Vector2<Real>>,
+}
+
+impl Anchors<'_> {
+    /// The recorded point of a mapped landmark (an error when it has none: a bug, reported).
+    pub fn point(&self, id: u64, step: u64) -> Result<Vector2<Real>, FilterError> {
+        (self.points.get(&id).copied())
+            .ok_or(FilterError::MissingLinearisationPoint { step, landmark: id })
+    }
+}
+
+/// A variant's measurement Jacobians and `Q` from its [`Anchors`] (FEJ: [`first_estimates`]; OC: the
+/// projection of `oc.rs`).
+pub(crate) type AnchoredCorrection =
+    fn(
+        &Anchors<'_>,
+        &Correcting<'_>,
+    ) -> Result<(MeasurementPrediction, Matrix2<Real>), FilterError>;
+
+/// An [`AnchoredCorrection`] with its anchors: the linearisation of one update. Initialisation at the
+/// estimate.
+struct AnchoredLinearisation<'a> {
+    anchors: Anchors<'a>,
+    correction: AnchoredCorrection,
+}
+
+impl MeasurementLinearisation for AnchoredLinearisation<'_> {
+    fn correction(
+        &self,
+        o: &Correcting<'_>,
+    ) -> Result<(MeasurementPrediction, Matrix2<Real>), FilterError> {
+        (self.correction)(&self.anchors, o)
+    }
+}
+
+/// FEJ's motion Jacobian: `G = [1 0 -dy; 0 1 dx; 0 0 1]` across `(dx, dy) = p_{k+1|k} - p_{k|k-1}`, the new
+/// propagated position minus the previous propagated one (not the corrected one); `V` at the estimate.
+struct FromPropagated(Vector2<Real>);
+
+impl MotionLinearisation for FromPropagated {
+    fn motion_jacobians(
+        &self,
+        m: &Moving<'_>,
+    ) -> Result<(Matrix3<Real>, Matrix3<Real>), FilterError> {
+        let d = m.predicted.pose.xy() - self.0;
+        Ok((across_displacement(&d), m.predicted.dg_du))
+    }
+}
 
 impl Anchored {
     pub(crate) fn new(
@@ -116,23 +181,26 @@ impl Anchored {
     /// `G` across `p_{k+1|k} - p_{k|k-1}`; records the new propagated pose.
     pub(crate) fn predict(&mut self, u: &Control) -> Result<(), FilterError> {
         let previous = self.propagated.xy();
-        self.inner
-            .predict_with(u, MotionLinearisation::DisplacementFrom(previous))?;
+        self.inner.predict_with(u, &FromPropagated(previous))?;
         self.propagated = self.inner.pose();
         Ok(())
     }
 
-    /// The update linearised as `linearise` says; records the point of each landmark it initialised.
+    /// The update with the measurement Jacobians `correction` gives from the anchors; records the point of each
+    /// landmark it initialised.
     pub(crate) fn update(
         &mut self,
         obs: &[Observation],
-        linearise: Linearise,
+        correction: AnchoredCorrection,
     ) -> Result<UpdateReport, FilterError> {
-        let points = &self.points;
-        let landmark = |id: u64| points.get(&id).copied();
-        let report = self
-            .inner
-            .update_with(obs, linearise(self.propagated, &landmark))?;
+        let lin = AnchoredLinearisation {
+            anchors: Anchors {
+                pose: self.propagated,
+                points: &self.points,
+            },
+            correction,
+        };
+        let report = self.inner.update_with(obs, &lin, &OneStep)?;
         record_points(&mut self.points, &self.inner, &report, &self.propagated);
         Ok(report)
     }

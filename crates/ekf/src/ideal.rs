@@ -10,9 +10,19 @@
 //! by the one operation that follows; an operation without it is [`FilterError::TruthNotSupplied`], so a
 //! harness that forgets to feed the truth gets an error instead of a silently standard EKF.
 
-use crate::variant::{FilterKind, SlamFilter, TruthHint, delegate_state};
+use std::collections::HashMap;
+
+use crate::corrector::OneStep;
+use crate::kind::FilterKind;
+use crate::linearisation::{
+    Correcting, Initialising, MeasurementLinearisation, MotionLinearisation, Moving,
+};
+use crate::models::{self, LandmarkFromMeasurement, MeasurementPrediction};
+use crate::predict::motion_model;
+use crate::slam_filter::{SlamFilter, TruthHint, delegate_state};
 use crate::{
-    Control, EkfSlam, FilterConfig, FilterError, Matrix3, Observation, Real, UpdateReport, Vector3,
+    Control, EkfSlam, FilterConfig, FilterError, Matrix2, Matrix3, Observation, Real, UpdateReport,
+    Vector2, Vector3,
 };
 
 /// The truth-linearised EKF-SLAM reference.
@@ -68,12 +78,65 @@ impl SlamFilter for IdealEkf {
     }
     fn predict(&mut self, u: &Control) -> Result<(), FilterError> {
         let truth = self.take_truth("predict")?;
-        self.inner.predict_linearised_at(u, &truth.pose)
+        self.inner.predict_with(u, &AtTruePose(truth.pose))
     }
     fn update(&mut self, obs: &[Observation]) -> Result<UpdateReport, FilterError> {
         let truth = self.take_truth("update")?;
-        self.inner
-            .update_linearised_at(obs, &truth.pose, |id| truth.landmarks.get(&id).copied())
+        let at = AtTruth {
+            pose: truth.pose,
+            landmarks: &truth.landmarks,
+        };
+        self.inner.update_with(obs, &at, &OneStep)
     }
     delegate_state!(inner);
+}
+
+/// The motion Jacobians `G` and `V` of the model at the given true pose with the control as read.
+struct AtTruePose(Vector3<Real>);
+
+impl MotionLinearisation for AtTruePose {
+    fn motion_jacobians(
+        &self,
+        m: &Moving<'_>,
+    ) -> Result<(Matrix3<Real>, Matrix3<Real>), FilterError> {
+        let at = motion_model(m.u, &self.0, m.step)?;
+        Ok((at.dg_dpose, at.dg_du))
+    }
+}
+
+/// The measurement Jacobians at the true pose and the true landmarks, `Q` at the true measurement.
+struct AtTruth<'a> {
+    pose: Vector3<Real>,
+    landmarks: &'a HashMap<u64, Vector2<Real>>,
+}
+
+impl AtTruth<'_> {
+    fn landmark(&self, id: u64, step: u64) -> Result<Vector2<Real>, FilterError> {
+        (self.landmarks.get(&id).copied()).ok_or(FilterError::MissingTruth { step, landmark: id })
+    }
+}
+
+impl MeasurementLinearisation for AtTruth<'_> {
+    fn correction(
+        &self,
+        o: &Correcting<'_>,
+    ) -> Result<(MeasurementPrediction, Matrix2<Real>), FilterError> {
+        let truth = self.landmark(o.id, o.step)?;
+        let at = models::predict_measurement(o.z, &self.pose, &truth);
+        Ok((at, o.noise.cov_at(&at.z)))
+    }
+
+    /// `Gr`, `Gz` of the inverse model at the true pose and the true measurement `h(true pose, true landmark)`,
+    /// `Q` at the true measurement.
+    fn initialisation(
+        &self,
+        o: &Initialising<'_>,
+    ) -> Result<(LandmarkFromMeasurement, Matrix2<Real>), FilterError> {
+        let truth = self.landmark(o.id, o.step)?;
+        let true_z = (o.z).with_vector(&models::predict_measurement(o.z, &self.pose, &truth).z);
+        Ok((
+            models::landmark_from_measurement(&true_z, &self.pose),
+            o.noise.cov_at(&true_z.vector()),
+        ))
+    }
 }

@@ -5,7 +5,7 @@ use std::collections::{HashMap, HashSet};
 
 use nalgebra::Cholesky;
 
-use crate::filter::validated_noise;
+use crate::validate::validated_noise;
 use crate::{
     DMatrix, DVector, FilterError, Matrix2, MeasurementNoise, Observation, ObservationReport,
     Outcome, Real, RejectReason, UpdateReport, Vector2,

@@ -27,9 +27,11 @@
 //! expected error under the same constraints; the projection enforces the same constraint `H N = 0` with the
 //! smallest change to the standard Jacobian.
 
-use crate::fej::Anchored;
-use crate::filter::Linearisation;
-use crate::variant::{FilterKind, SlamFilter, delegate_state};
+use crate::fej::{Anchored, Anchors};
+use crate::kind::FilterKind;
+use crate::linearisation::Correcting;
+use crate::models::MeasurementPrediction;
+use crate::slam_filter::{SlamFilter, delegate_state};
 use crate::{
     Control, FilterConfig, FilterError, Matrix2, Matrix2x3, Matrix3, Observation, Real,
     UpdateReport, Vector2, Vector3,
@@ -37,7 +39,7 @@ use crate::{
 
 /// The rows `(H_R, H_L)` of one measurement projected so that they annihilate the unobservable directions at
 /// robot position `p` and landmark point `m`: `H* = H - (H U) (U^T U)^-1 U^T`.
-pub(crate) fn projected(
+fn projected(
     dz_dpose: &Matrix2x3<Real>,
     dz_dlandmark: &Matrix2<Real>,
     p: &Vector2<Real>,
@@ -101,13 +103,34 @@ impl SlamFilter for OcEkf {
         self.core.predict(u)
     }
     fn update(&mut self, obs: &[Observation]) -> Result<UpdateReport, FilterError> {
-        self.core
-            .update(obs, |pose, landmark| Linearisation::Projected {
-                pose,
-                landmark,
-            })
+        self.core.update(obs, projected_at_anchors)
     }
     delegate_state!(core.inner);
+}
+
+/// The standard `H` (at the estimate) projected so that it annihilates the unobservable directions at the
+/// propagated robot position and the landmark's recorded point (its estimate when new in prior mode); `Q` at
+/// the estimate.
+fn projected_at_anchors(
+    anchors: &Anchors<'_>,
+    o: &Correcting<'_>,
+) -> Result<(MeasurementPrediction, Matrix2<Real>), FilterError> {
+    let (at, q) = o.at_estimate();
+    let n_m = if o.is_new {
+        o.landmark
+    } else {
+        anchors.point(o.id, o.step)?
+    };
+    let (dz_dpose, dz_dlandmark) =
+        projected(&at.dz_dpose, &at.dz_dlandmark, &anchors.pose.xy(), &n_m);
+    Ok((
+        MeasurementPrediction {
+            dz_dpose,
+            dz_dlandmark,
+            ..at
+        },
+        q,
+    ))
 }
 
 #[cfg(test)]

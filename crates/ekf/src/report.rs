@@ -1,7 +1,7 @@
-//! What an update did with each observation.
+//! What an update did: with each observation, and to the covariance.
 
 use crate::association::{AssociationStats, Rejection};
-use crate::{Matrix2, Real, Vector2};
+use crate::{DMatrix, Matrix2, Real, Vector2};
 
 /// Why an observation was not used.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -96,4 +96,58 @@ pub struct AssociationReport {
     pub confirmed: Vec<u64>,
     /// Landmarks removed at the end of this scan.
     pub removed: Vec<u64>,
+}
+
+/// What the last committed update did to the covariance, for a consumer that keeps something derived from it
+/// and wants to follow it in O(N^2 k) instead of recomputing it (the harness keeps a Cholesky factor of the map
+/// block for the joint map NEES). Read-only; it carries no truth.
+///
+/// With `Sigma0` the covariance just before update number [`Self::update`] (`dim_before` rows; in
+/// [`crate::LandmarkInit::Prior`] mode extended to `dim` rows by independent blocks `prior_variance * I` for the
+/// landmarks that update added), the covariance after it is, on its first `dim` rows and columns,
+///
+/// ```text
+/// Sigma = Sigma0 - V V^T,   V = downdate (dim x 2k): column pairs K_i L_i, with K_i the gain and L_i the
+///                            Cholesky factor of S_i of each (sequential) or all (batch, one 2k x 2k L) observations
+/// ```
+///
+/// since `K S K^T = (K L)(K L)^T`. That is the standard form's correction exactly; the Joseph form applies
+/// `V V^T - (K B^T + B K^T)` instead, which equals `-V V^T` for the optimal gain `K = B S^-1` the filter uses
+/// (`K B^T = B S^-1 B^T = K S K^T`), so there it holds to rounding. Rows and columns beyond `dim` are landmarks
+/// initialised after the correction: read them from the covariance. Prediction changes only the robot rows and
+/// columns, never the landmark block, so the landmark block changes only through what this describes.
+#[derive(Clone, Copy, Debug)]
+pub struct CovarianceChange<'a> {
+    /// The number of the update (1 for the first committed update; failed updates change nothing).
+    pub update: u64,
+    /// Rows of the covariance before the update.
+    pub dim_before: usize,
+    /// Rows the correction covers (`dim_before` plus the prior blocks of [`crate::LandmarkInit::Prior`] mode).
+    pub dim: usize,
+    /// The variance of those prior blocks (`None` in cross-covariance mode).
+    pub prior_variance: Option<Real>,
+    /// `V`, `dim x 2k`.
+    pub downdate: &'a DMatrix<Real>,
+}
+
+/// The stored form of [`CovarianceChange`].
+#[derive(Clone, Debug)]
+pub(crate) struct LastChange {
+    pub update: u64,
+    pub dim_before: usize,
+    pub dim: usize,
+    pub prior_variance: Option<Real>,
+    pub downdate: DMatrix<Real>,
+}
+
+impl LastChange {
+    pub fn view(&self) -> CovarianceChange<'_> {
+        CovarianceChange {
+            update: self.update,
+            dim_before: self.dim_before,
+            dim: self.dim,
+            prior_variance: self.prior_variance,
+            downdate: &self.downdate,
+        }
+    }
 }

@@ -109,6 +109,11 @@ impl SymmetricLower {
     }
 }
 
+/// `(m + m^T) / 2`: a small matrix made exactly symmetric (each pair of entries gets the same two operations).
+pub(crate) fn symmetrised<const D: usize>(m: &SMatrix<Real, D, D>) -> SMatrix<Real, D, D> {
+    (m + m.transpose()) * 0.5
+}
+
 /// Edge of the square tiles [`mirrored`] transposes: a tile's source and target column pieces stay in the L1
 /// cache and its pages in the TLB.
 const TILE: usize = 32;

@@ -27,9 +27,11 @@ use std::collections::HashMap;
 
 use nalgebra::Cholesky;
 
-use crate::filter::{MotionLinearisation, robot_motion};
+use crate::kind::FilterKind;
 use crate::known_id::{self, Innovation, Used};
-use crate::variant::{FilterKind, SlamFilter, own_state};
+use crate::linearisation::AtEstimate;
+use crate::predict::robot_motion;
+use crate::slam_filter::{SlamFilter, own_state};
 use crate::{
     Control, DMatrix, DVector, FilterConfig, FilterError, LandmarkInit, Matrix3, Measurement,
     MotionNoise, Observation, Real, UpdateMode, UpdateReport, Vector3, models, wrap_angle,
@@ -140,8 +142,7 @@ impl UkfSlam {
         let n = self.mean.len();
         let pose = self.mean.fixed_rows::<3>(0).into_owned();
         // validates the control and the noise model; its pose is the reference heading
-        let (reference, _, _) =
-            robot_motion(&self.config, &pose, u, MotionLinearisation::Estimate, step)?;
+        let (reference, _, _) = robot_motion(&self.config, &pose, u, &AtEstimate, step)?;
         let noise = match (self.config.motion_noise, *u) {
             (MotionNoise::Additive(r), _) => r,
             (MotionNoise::VelocityAlpha(a), Control::Velocity { v, omega, .. }) => {

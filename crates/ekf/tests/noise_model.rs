@@ -1,11 +1,12 @@
 //! The assumed measurement noise per observation: a range-dependent sigma is evaluated at the filter's own
 //! predicted range for re-observations (never at the measured one, which would make Q depend on the noise and
 //! pull the map towards the robot), at the measured range when a landmark is initialised, and at the true range
-//! on the truth-linearised path; a fixed Q is used as given.
+//! in the ideal reference; a fixed Q is used as given.
 
 use ekfslam_ekf::{
-    Control, EkfSlam, FilterConfig, FilterError, Matrix2, Matrix3, Measurement, MeasurementNoise,
-    MotionNoise, Observation, Real, UpdateMode, Vector2, Vector3, models,
+    Control, EkfSlam, FilterConfig, FilterError, IdealEkf, Matrix2, Matrix3, Measurement,
+    MeasurementNoise, MotionNoise, Observation, Real, SlamFilter, TruthHint, UpdateMode, Vector2,
+    Vector3, models,
 };
 
 const MODEL: MeasurementNoise = MeasurementNoise::RangeBearing {
@@ -136,28 +137,28 @@ fn reobservations_use_the_predicted_range() {
     }
 }
 
-/// The truth-linearised update evaluates Q at the true range, as the simulator draws it.
+/// The ideal reference evaluates Q at the true range, as the simulator draws it.
 #[test]
-fn the_truth_linearised_update_uses_the_true_range() {
+fn the_ideal_filter_evaluates_q_at_the_true_range() {
     for mode in [UpdateMode::Sequential, UpdateMode::Batch] {
-        let f = mapped(mode);
+        let f = mapped_ideal(mode);
         let true_pose = f.pose() + Vector3::new(0.1, -0.05, 0.01);
         let (m1, _) = f.landmark(1).unwrap();
         let true_m1 = m1 + Vector2::new(0.2, 0.3);
         let true_range = models::range_bearing(&true_pose, &true_m1).z.x;
-        assert!((true_range - predicted_range(&f, 1)).abs() > 0.1);
-        let truth = |id| (id == 1).then_some(true_m1);
+        let predicted = models::range_bearing(&f.pose(), &m1).z.x;
+        assert!((true_range - predicted).abs() > 0.1);
+        let truth = TruthHint {
+            pose: true_pose,
+            landmarks: [(1, true_m1)].into(),
+        };
         let mut a = f.clone();
-        let ra = a
-            .update_linearised_at(&[rb(1, 4.6, 0.25, MODEL)], &true_pose, truth)
-            .unwrap();
+        a.supply_truth(truth.clone()).unwrap();
+        let ra = a.update(&[rb(1, 4.6, 0.25, MODEL)]).unwrap();
         let mut b = f.clone();
+        b.supply_truth(truth).unwrap();
         let rb_ = b
-            .update_linearised_at(
-                &[rb(1, 4.6, 0.25, q_at(true_range).into())],
-                &true_pose,
-                truth,
-            )
+            .update(&[rb(1, 4.6, 0.25, q_at(true_range).into())])
             .unwrap();
         assert_eq!(
             ra.observations[0].innovation_cov,
@@ -165,6 +166,32 @@ fn the_truth_linearised_update_uses_the_true_range() {
         );
         assert_eq!(a.cov(), b.cov());
     }
+}
+
+/// [`mapped`] for the ideal reference, its truth where the estimate puts it.
+fn mapped_ideal(mode: UpdateMode) -> IdealEkf {
+    let mut config = FilterConfig::new(MotionNoise::Additive(Matrix3::from_diagonal(
+        &Vector3::new(0.02, 0.02, 0.004),
+    )));
+    config.update_mode = mode;
+    let p0 = Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.002));
+    let mut f = IdealEkf::new(Vector3::zeros(), p0, config).expect("config");
+    let placed = |range: Real, bearing: Real| range * Vector2::new(bearing.cos(), bearing.sin());
+    f.supply_truth(TruthHint {
+        pose: Vector3::zeros(),
+        landmarks: [(1, placed(4.0, 0.3)), (2, placed(2.5, -0.9))].into(),
+    })
+    .expect("finite truth");
+    f.update(&[rb(1, 4.0, 0.3, MODEL), rb(2, 2.5, -0.9, MODEL)])
+        .expect("initialise");
+    f.supply_truth(TruthHint::default()).expect("finite truth");
+    f.predict(&Control::Odometry {
+        rot1: 0.05,
+        trans: 0.4,
+        rot2: 0.0,
+    })
+    .expect("predict");
+    f
 }
 
 #[test]

@@ -4,8 +4,8 @@
 
 use ekfslam_ekf::oracle::DenseEkfSlam;
 use ekfslam_ekf::{
-    CovarianceUpdate, EkfSlam, FilterConfig, LandmarkInit, Matrix3, MotionNoise, Outcome,
-    UpdateMode, Vector3, wrap_angle,
+    CovarianceUpdate, FilterConfig, FilterKind, LandmarkInit, Matrix3, MotionNoise, Outcome,
+    TruthHint, UpdateMode, Vector3, build_filter, wrap_angle,
 };
 
 use crate::util::{ControlKind, MeasurementKind, RandomRun, assert_close};
@@ -25,7 +25,8 @@ fn motion_noise(control: ControlKind, additive: bool) -> MotionNoise {
     }
 }
 
-/// Runs filter and oracle side by side; `ideal` feeds both the truth for their Jacobians.
+/// Runs filter and oracle side by side; `ideal` runs the ideal reference, both given the truth for their
+/// Jacobians.
 fn agree(config: FilterConfig, run: &mut RandomRun, ideal: bool) {
     agree_for(config, run, ideal, STEPS, LANDMARKS / 2);
 }
@@ -39,39 +40,45 @@ fn agree_for(
     expected_landmarks: usize,
 ) {
     let p0 = Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.001));
-    let mut filter = EkfSlam::new(Vector3::zeros(), p0, config).expect("valid config");
+    let kind = if ideal {
+        FilterKind::Ideal
+    } else {
+        FilterKind::Standard
+    };
+    let mut filter = build_filter(kind, Vector3::zeros(), p0, config).expect("valid config");
     let mut oracle = DenseEkfSlam::new(Vector3::zeros(), p0, config);
     let mut max_landmarks = 0;
     for t in 0..steps {
+        let start = run.true_pose;
         let u = run.control();
         if ideal {
             filter
-                .predict_linearised_at(&u, &run.true_pose)
-                .expect("predict");
-            oracle
-                .predict(&u, Some(run.true_pose))
-                .expect("oracle predict");
-        } else {
-            filter.predict(&u).expect("predict");
-            oracle.predict(&u, None).expect("oracle predict");
+                .supply_truth(TruthHint {
+                    pose: start,
+                    ..TruthHint::default()
+                })
+                .expect("finite truth");
         }
+        filter.predict(&u).expect("predict");
+        oracle
+            .predict(&u, ideal.then_some(start))
+            .expect("oracle predict");
         let obs = run.observe();
         let truth = |id| run.true_landmark(id);
-        let (report, oracle_nis) = if ideal {
-            (
-                filter
-                    .update_linearised_at(&obs, &run.true_pose, truth)
-                    .expect("update"),
-                oracle
-                    .update(&obs, Some((run.true_pose, &truth)))
-                    .expect("oracle update"),
-            )
-        } else {
-            (
-                filter.update(&obs).expect("update"),
-                oracle.update(&obs, None).expect("oracle update"),
-            )
-        };
+        if ideal {
+            let landmarks = (obs.iter().filter_map(|o| o.id))
+                .filter_map(|id| Some((id, truth(id)?)))
+                .collect();
+            filter
+                .supply_truth(TruthHint {
+                    pose: run.true_pose,
+                    landmarks,
+                })
+                .expect("finite truth");
+        }
+        let report = filter.update(&obs).expect("update");
+        let oracle_truth = ideal.then_some((run.true_pose, &truth as &dyn Fn(u64) -> _));
+        let oracle_nis = oracle.update(&obs, oracle_truth).expect("oracle update");
         let what = format!("{config:?} ideal={ideal} step {t}");
         assert_eq!(filter.landmark_ids(), &oracle.ids[..], "{what}: slots");
         let scale = oracle.cov.amax();

@@ -4,8 +4,9 @@
 use std::f64::consts::PI;
 
 use ekfslam_ekf::{
-    Control, DMatrix, EkfSlam, FilterConfig, FilterError, Matrix2, Matrix3, Measurement,
-    MotionNoise, Observation, Outcome, Real, UpdateMode, Vector2, Vector3, models,
+    Control, DMatrix, EkfSlam, FilterConfig, FilterError, IdealEkf, Matrix2, Matrix3, Measurement,
+    MotionNoise, Observation, Outcome, Real, SlamFilter, TruthHint, UpdateMode, Vector2, Vector3,
+    models,
 };
 
 use crate::util::{ControlKind, MeasurementKind, RandomRun};
@@ -231,9 +232,31 @@ fn a_failing_update_leaves_the_state_unchanged() {
                 ..
             })
         ));
-        let err = f
-            .update_linearised_at(&[good], &Vector3::zeros(), |_| None)
-            .expect_err("no truth");
+        assert_eq!(f.mean(), before.mean());
+        assert_eq!(f.cov(), before.cov());
+        assert_eq!(f.landmark_ids(), before.landmark_ids());
+
+        // the ideal reference given a truth that lacks an observed landmark
+        let mut ideal = IdealEkf::new(Vector3::zeros(), Matrix3::zeros(), config).expect("config");
+        let placed =
+            |range: Real, bearing: Real| range * Vector2::new(bearing.cos(), bearing.sin());
+        ideal
+            .supply_truth(TruthHint {
+                pose: Vector3::zeros(),
+                landmarks: [(1, placed(2.0, 0.3)), (2, placed(3.0, -0.3))].into(),
+            })
+            .expect("finite truth");
+        ideal
+            .update(&[
+                rb(1, 2.0, 0.3, small_q()),
+                rb(2, 3.0, -0.3, Matrix2::zeros()),
+            ])
+            .expect("initialise");
+        let before = ideal.clone();
+        ideal
+            .supply_truth(TruthHint::default())
+            .expect("finite truth");
+        let err = ideal.update(&[good]).expect_err("no truth");
         assert_eq!(
             err,
             FilterError::MissingTruth {
@@ -241,9 +264,9 @@ fn a_failing_update_leaves_the_state_unchanged() {
                 landmark: 1
             }
         );
-        assert_eq!(f.mean(), before.mean());
-        assert_eq!(f.cov(), before.cov());
-        assert_eq!(f.landmark_ids(), before.landmark_ids());
+        assert_eq!(ideal.mean(), before.mean());
+        assert_eq!(ideal.cov(), before.cov());
+        assert_eq!(ideal.landmark_ids(), before.landmark_ids());
     }
 }
 

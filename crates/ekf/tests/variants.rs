@@ -1,6 +1,7 @@
 //! The filter variants behind `SlamFilter`: the ideal EKF takes the truth only through `supply_truth` and
-//! refuses to run without it; the FEJ-EKF against a dense textbook FEJ over random runs and its propagation
-//! Jacobian by hand; every variant recovers the truth from noise-free data.
+//! refuses to run without it (its numbers are checked against the dense oracle in `oracle_agreement`); the
+//! FEJ-EKF against a dense textbook FEJ over random runs and its propagation Jacobian by hand; FEJ and OC gain
+//! no information along the unobservable directions; every variant recovers the truth from noise-free data.
 
 use std::collections::HashMap;
 
@@ -24,18 +25,6 @@ fn alpha_config(control: ControlKind) -> FilterConfig {
         }
         ControlKind::Odometry => MotionNoise::OdometryAlpha([0.02, 0.002, 0.02, 0.002]),
     })
-}
-
-/// The truth of the observed landmarks, as the harness would hand it over.
-fn hint(run: &RandomRun, obs: &[Observation]) -> TruthHint {
-    TruthHint {
-        pose: run.true_pose,
-        landmarks: obs
-            .iter()
-            .filter_map(|o| o.id)
-            .filter_map(|id| Some((id, run.true_landmark(id)?)))
-            .collect(),
-    }
 }
 
 /// `|a - b|` entry by entry against `sqrt(a_ii a_jj)` (floor 1e-12 of the largest entry), and the means.
@@ -145,39 +134,6 @@ fn real_filters_refuse_the_truth() {
             f.supply_truth(TruthHint::default()),
             Err(FilterError::TruthNotAccepted { .. })
         ));
-    }
-}
-
-/// The ideal variant is exactly the truth-linearised entry points (themselves checked against the dense oracle
-/// in `oracle_agreement`), bit for bit, over a random run.
-#[test]
-fn the_ideal_filter_is_the_truth_linearised_ekf() {
-    for (seed, control) in [(11, ControlKind::Velocity), (12, ControlKind::Odometry)] {
-        let mut run = RandomRun::new(seed, 12, MeasurementKind::Mixed, control);
-        let config = alpha_config(control);
-        let mut ideal = IdealEkf::new(Vector3::zeros(), p0(), config).unwrap();
-        let mut reference = EkfSlam::new(Vector3::zeros(), p0(), config).unwrap();
-        for _ in 0..150 {
-            let before = run.true_pose;
-            let u = run.control();
-            ideal
-                .supply_truth(TruthHint {
-                    pose: before,
-                    landmarks: HashMap::new(),
-                })
-                .unwrap();
-            ideal.predict(&u).unwrap();
-            reference.predict_linearised_at(&u, &before).unwrap();
-            let obs = run.observe();
-            ideal.supply_truth(hint(&run, &obs)).unwrap();
-            let a = SlamFilter::update(&mut ideal, &obs).unwrap();
-            let b = reference
-                .update_linearised_at(&obs, &run.true_pose, |id| run.true_landmark(id))
-                .unwrap();
-            assert_eq!(a, b);
-            assert_eq!(SlamFilter::cov(&ideal), reference.cov());
-            assert_eq!(SlamFilter::mean(&ideal), reference.mean());
-        }
     }
 }
 

@@ -5,14 +5,15 @@ use crate::{
     IekfSlam, Matrix3, OcEkf, Real, SlamFilter, UkfSlam, Vector3,
 };
 
-/// A boxed filter of the given kind.
+/// A boxed filter of the given kind. Association without ids ([`crate::Association::Anonymous`]) is refused
+/// for a kind that does not offer it ([`FilterKind::associates_without_ids`]).
 pub fn build_filter(
     kind: FilterKind,
     initial_pose: Vector3<Real>,
     initial_cov: Matrix3<Real>,
     config: FilterConfig,
 ) -> Result<Box<dyn SlamFilter>, FilterError> {
-    if kind != FilterKind::Standard && matches!(config.association, Association::Anonymous(_)) {
+    if !kind.associates_without_ids() && matches!(config.association, Association::Anonymous(_)) {
         return Err(FilterError::UnsupportedConfig {
             filter: kind.name(),
             what: "association without ids (only the standard \"ekf\" variant associates and manages landmarks)",

@@ -47,6 +47,13 @@ impl FilterKind {
         }
     }
 
+    /// Whether the variant associates observations without ids and manages its landmarks
+    /// ([`crate::Association::Anonymous`]): only the standard EKF does. [`crate::build_filter`] refuses that
+    /// association for every other variant, and a scenario's validation asks this same question.
+    pub fn associates_without_ids(self) -> bool {
+        matches!(self, FilterKind::Standard)
+    }
+
     /// Other names a variant is known by.
     fn aliases(self) -> &'static [&'static str] {
         match self {
@@ -103,5 +110,13 @@ mod tests {
                 .contains("ekf, ideal, fej, eif, iekf, oc, ukf"),
             "{err}"
         );
+    }
+
+    #[test]
+    fn only_the_standard_filter_associates_without_ids() {
+        let without_ids: Vec<FilterKind> = (FilterKind::ALL.into_iter())
+            .filter(|k| k.associates_without_ids())
+            .collect();
+        assert_eq!(without_ids, [FilterKind::Standard]);
     }
 }

@@ -7,6 +7,22 @@ use crate::{
 
 /// A boxed filter of the given kind. Association without ids ([`crate::Association::Anonymous`]) is refused
 /// for a kind that does not offer it ([`FilterKind::associates_without_ids`]).
+///
+/// ```
+/// use ekfslam_ekf::{Control, FilterConfig, FilterKind, Matrix3, MotionNoise, Vector3, build_filter};
+///
+/// let kind: FilterKind = "fej".parse()?;
+/// let config = FilterConfig::new(MotionNoise::Additive(Matrix3::identity() * 1e-4));
+/// let mut filter = build_filter(kind, Vector3::zeros(), Matrix3::identity() * 1e-4, config)?;
+/// assert_eq!(filter.name(), "fej");
+/// filter.predict(&Control::Odometry { rot1: 0.0, trans: 1.0, rot2: 0.0 })?;
+/// assert!((filter.pose() - Vector3::new(1.0, 0.0, 0.0)).amax() < 1e-12);
+/// // one step of additive noise on the prior
+/// assert!((filter.pose_cov()[(0, 0)] - 2e-4).abs() < 1e-15);
+/// // a real filter never takes the truth, and only the standard one associates without ids
+/// assert!(!filter.needs_truth() && !kind.associates_without_ids());
+/// # Ok::<(), Box<dyn std::error::Error>>(())
+/// ```
 pub fn build_filter(
     kind: FilterKind,
     initial_pose: Vector3<Real>,

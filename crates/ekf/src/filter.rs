@@ -18,7 +18,36 @@ use crate::{
 
 /// EKF-SLAM, Jacobians at the estimate. State `[x, y, theta, m1x, m1y, ...]`, landmarks in the order first
 /// seen; association by known ids, or without ids when configured ([`Association::Anonymous`]).
-
+///
+/// ```
+/// use ekfslam_ekf::{
+///     Control, EkfSlam, FilterConfig, Matrix2, Matrix3, Measurement, MotionNoise, Observation, Outcome,
+///     Vector2, Vector3,
+/// };
+///
+/// let config = FilterConfig::new(MotionNoise::VelocityAlpha([0.01, 0.002, 0.002, 0.01, 0.001, 0.001]));
+/// let mut filter = EkfSlam::new(Vector3::zeros(), Matrix3::identity() * 1e-4, config)?;
+/// let ahead = |range| Observation {
+///     id: Some(7),
+///     z: Measurement::RangeBearing { range, bearing: 0.0 },
+///     noise: Matrix2::new(0.01, 0.0, 0.0, 0.001).into(),
+/// };
+/// // one second at 1 m/s straight ahead, then landmark 7 seen 2 m ahead: mapped at (3, 0)
+/// let drive = Control::Velocity { v: 1.0, omega: 0.0, dt: 1.0 };
+/// filter.predict(&drive)?;
+/// assert!((filter.pose() - Vector3::new(1.0, 0.0, 0.0)).amax() < 1e-12);
+/// filter.update(&[ahead(2.0)])?;
+/// let (landmark, _) = filter.landmark(7).expect("mapped");
+/// assert!((landmark - Vector2::new(3.0, 0.0)).amax() < 1e-12);
+/// // one more second, and seen again 1 m ahead: the re-observation corrects the state
+/// filter.predict(&drive)?;
+/// let before = filter.pose_cov();
+/// let report = filter.update(&[ahead(1.0)])?;
+/// assert_eq!(report.observations[0].outcome, Outcome::Updated);
+/// assert!(report.observations[0].nis.expect("a re-observation") < 1e-12); // seen where predicted
+/// assert!(filter.pose_cov()[(0, 0)] < before[(0, 0)]);
+/// # Ok::<(), ekfslam_ekf::FilterError>(())
+/// ```
 #[derive(Clone, Debug)]
 pub struct EkfSlam {
     config: FilterConfig,

@@ -81,3 +81,8 @@ pub use nalgebra::{DMatrix, DVector, Matrix2, Matrix2x3, Matrix3, Vector2, Vecto
 
 /// Wraps an angle to `(-pi, pi]`, in-range angles unchanged (the one definition, shared with the simulator).
 pub use ekfslam_angle::wrap_angle;
+
+/// The examples of the crate's README, run as doctests.
+#[doc = include_str!("../README.md")]
+#[cfg(doctest)]
+pub struct ReadmeDoctests;

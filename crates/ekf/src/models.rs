@@ -230,6 +230,23 @@ pub fn odometry_noise(alpha: &[Real; 4], rot1: Real, trans: Real, rot2: Real) ->
 ///
 /// from `dr/dd = d^T / r` and `d atan2(dy, dx)/dd = (-dy, dx) / q`, with `dd/dp = -I`, `dd/dm = I`.
 /// At `r = 0` the Jacobians are not finite; the filter reports that as an error.
+///
+/// ```
+/// use ekfslam_ekf::{Vector2, Vector3, models};
+///
+/// // a landmark at (3, 4), the robot at the origin facing +x: range 5, bearing atan2(4, 3)
+/// let at = models::range_bearing(&Vector3::zeros(), &Vector2::new(3.0, 4.0));
+/// assert!((at.z - Vector2::new(5.0, 4f64.atan2(3.0))).amax() < 1e-15);
+/// // dh/dm = [dx/r dy/r; -dy/q dx/q]; turning the robot left by h lowers the bearing by h
+/// let dz_dm = ekfslam_ekf::Matrix2::new(0.6, 0.8, -0.16, 0.12);
+/// assert!((at.dz_dlandmark - dz_dm).amax() < 1e-15);
+/// assert_eq!(at.dz_dpose[(1, 2)], -1.0);
+/// // and a central difference in the landmark's x agrees with the first column
+/// let h = 1e-6;
+/// let z_at = |x: f64| models::range_bearing(&Vector3::zeros(), &Vector2::new(x, 4.0)).z;
+/// let numeric = (z_at(3.0 + h) - z_at(3.0 - h)) / (2.0 * h);
+/// assert!((numeric - at.dz_dlandmark.column(0)).amax() < 1e-9);
+/// ```
 pub fn range_bearing(pose: &Vector3<Real>, landmark: &Vector2<Real>) -> MeasurementPrediction {
     let d = landmark - pose.xy();
     let q = d.norm_squared();

@@ -1,5 +1,6 @@
-//! The observability-constrained EKF (Huang, Mourikis, Roumeliotis 2010, IJRR; in the projection form of Hesch
-//! et al. 2014, which issue 12 asks for): the Jacobians are chosen so that the linearised system keeps the
+//! The observability-constrained EKF (Huang, Mourikis, Roumeliotis 2010, IJRR), in the projection form of
+//! Hesch et al. (2014, "Consistency analysis and improvement of vision-aided inertial navigation", IEEE T-RO):
+//! the Jacobians are chosen so that the linearised system keeps the
 //! three unobservable directions of planar SLAM (global translation and rotation),
 //!
 //! ```text

@@ -1,4 +1,4 @@
-//! NEES statistics and chi-square bounds against the figures in references §3.
+//! NEES statistics, and chi-square bounds against tabulated chi-square quantiles.
 
 use std::f64::consts::PI;
 
@@ -16,7 +16,7 @@ fn assert_bounds(got: (f64, f64), expected: (f64, f64), digits: i32) {
 }
 
 #[test]
-fn average_bounds_reproduce_the_reference_table() {
+fn average_bounds_reproduce_tabulated_quantiles() {
     // pose NEES, 3 dof, 95 %: [chi2_{3M}(0.025)/M, chi2_{3M}(0.975)/M]
     assert_bounds(average_bounds(3.0, 1, 0.95), (0.216, 9.348), 3);
     assert_bounds(average_bounds(75.0, 25, 0.95), (2.12, 4.03), 2);

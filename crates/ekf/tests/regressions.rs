@@ -1,4 +1,4 @@
-//! Regression tests named after known bugs of EKF-SLAM implementations (references §3), each with what went
+//! Regression tests named after bugs common in EKF-SLAM implementations, each with what went
 //! wrong, plus determinism and "errors leave the state unchanged".
 
 use std::f64::consts::PI;

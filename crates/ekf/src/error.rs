@@ -53,6 +53,12 @@ pub enum FilterError {
         filter: &'static str,
         operation: &'static str,
     },
+    /// The ideal EKF was asked to predict with a truth that lacks the true pose at the end of the motion
+    /// ([`crate::TruthHint::pose_after`]), which its motion Jacobian needs.
+    #[error(
+        "step {step}: the ideal filter needs the true pose at the end of the motion (TruthHint::pose_after) before each predict"
+    )]
+    MissingTrueEndPose { step: u64 },
     /// The information filter's information matrix is not positive definite (its mean cannot be recovered).
     #[error("step {step}: information matrix is not positive definite")]
     InformationNotPositiveDefinite { step: u64 },

@@ -1,8 +1,10 @@
-//! The ideal EKF: the reference of consistency studies (Bailey et al. 2006; Huang et al. 2010), not a usable
-//! filter. Every Jacobian, and the range-dependent measurement noise, is evaluated at the TRUE state, which the
-//! harness hands over through [`SlamFilter::supply_truth`] before each `predict` and each `update`:
+//! The ideal EKF: the reference of consistency studies (Bailey et al. 2006; Huang, Mourikis and Roumeliotis
+//! 2010, IJRR), not a usable filter. Every Jacobian, and the range-dependent measurement noise, is evaluated at
+//! the TRUE states, which the harness hands over through [`SlamFilter::supply_truth`] before each `predict`
+//! and each `update`:
 //!
-//! - `predict`: `G` and `V` at the true pose at the start of the motion;
+//! - `predict`: `G` across the true displacement, between the true poses at the start and at the end of the
+//!   motion ([`TruthHint::pose_after`]); `V` at the true start pose with the control as read;
 //! - `update`: `H` at the true pose and true landmarks, `Gr`, `Gz` of new landmarks at the true pose and the
 //!   true measurement, `Q` at the true measurement.
 //!
@@ -16,6 +18,7 @@ use crate::corrector::OneStep;
 use crate::kind::FilterKind;
 use crate::linearisation::{
     Correcting, Initialising, MeasurementLinearisation, MotionLinearisation, Moving,
+    across_displacement,
 };
 use crate::models::{self, LandmarkFromMeasurement, MeasurementPrediction};
 use crate::predict::motion_model;
@@ -64,6 +67,7 @@ impl SlamFilter for IdealEkf {
         let finite = truth
             .pose
             .iter()
+            .chain(truth.pose_after.iter().flat_map(|p| p.iter()))
             .chain(truth.landmarks.values().flat_map(|m| m.iter()))
             .all(|v| v.is_finite());
         if !finite {
@@ -78,7 +82,14 @@ impl SlamFilter for IdealEkf {
     }
     fn predict(&mut self, u: &Control) -> Result<(), FilterError> {
         let truth = self.take_truth("predict")?;
-        self.inner.predict_with(u, &AtTruePose(truth.pose))
+        let end = truth.pose_after.ok_or(FilterError::MissingTrueEndPose {
+            step: self.inner.step(),
+        })?;
+        let along = AlongTrueMotion {
+            start: truth.pose,
+            end,
+        };
+        self.inner.predict_with(u, &along)
     }
     fn update(&mut self, obs: &[Observation]) -> Result<UpdateReport, FilterError> {
         let truth = self.take_truth("update")?;
@@ -91,16 +102,32 @@ impl SlamFilter for IdealEkf {
     delegate_state!(inner);
 }
 
-/// The motion Jacobians `G` and `V` of the model at the given true pose with the control as read.
-struct AtTruePose(Vector3<Real>);
+/// The motion Jacobians at the true states at both ends of the motion, as the ideal EKF of Huang, Mourikis and
+/// Roumeliotis (2010) takes them. Their planar motion `p_{k+1} = p_k + C(phi_k) d_k`, `phi_{k+1} = phi_k +
+/// dphi_k` (`C` the rotation, `d_k`, `dphi_k` the motion in the robot frame) has the robot block
+///
+/// ```text
+/// Phi_R(x_{k+1}, x_k) = [I2  J (p_{k+1} - p_k); 0  1],   J = [0 -1; 1 0]
+/// ```
+///
+/// (`dp_{k+1}/dphi_k = J C(phi_k) d_k = J (p_{k+1} - p_k)`), evaluated at the TRUE `p_k` and `p_{k+1}`: `G`
+/// spans the true displacement, not the model's `R(theta_k) d(u)` of the odometry READING from the true start
+/// (which differs from it by the odometry noise). So `G N_k = N_{k+1}` for the true unobservable directions
+/// `N = [I2 J p_R; 0 1; I2 J m_1; ...]`, and a prediction gains no information along them. `V = dg/du` is the
+/// model's at the true start pose with the control as read. The mean is still predicted from the estimate.
+struct AlongTrueMotion {
+    start: Vector3<Real>,
+    end: Vector3<Real>,
+}
 
-impl MotionLinearisation for AtTruePose {
+impl MotionLinearisation for AlongTrueMotion {
     fn motion_jacobians(
         &self,
         m: &Moving<'_>,
     ) -> Result<(Matrix3<Real>, Matrix3<Real>), FilterError> {
-        let at = motion_model(m.u, &self.0, m.step)?;
-        Ok((at.dg_dpose, at.dg_du))
+        let at_start = motion_model(m.u, &self.start, m.step)?;
+        let displacement = self.end.xy() - self.start.xy();
+        Ok((across_displacement(&displacement), at_start.dg_du))
     }
 }
 

@@ -83,10 +83,12 @@ impl DenseEkfSlam {
         })
     }
 
+    /// The prediction; with `truth = Some((start, end))`, the ideal EKF's: `G = [1 0 -dy; 0 1 dx; 0 0 1]` across
+    /// the true displacement `end - start`, `V` at the true `start`.
     pub fn predict(
         &mut self,
         u: &Control,
-        truth_pose: Option<Vector3<Real>>,
+        truth: Option<(Vector3<Real>, Vector3<Real>)>,
     ) -> Result<(), FilterError> {
         self.step += 1;
         let pose = Vector3::new(self.mean[0], self.mean[1], self.mean[2]);
@@ -97,7 +99,7 @@ impl DenseEkfSlam {
             }
         };
         let predicted = model(&pose);
-        let jac = model(&truth_pose.unwrap_or(pose));
+        let jac = model(&truth.map_or(pose, |(start, _)| start));
         let v = jac.dg_du;
         let r = match (self.config.motion_noise, *u) {
             (MotionNoise::Additive(r), _) => r,
@@ -121,6 +123,10 @@ impl DenseEkfSlam {
         let f_x = self.f_x();
         // G = I + F_x^T (G_r - I) F_x
         let mut g_low = jac.dg_dpose;
+        if let Some((start, end)) = truth {
+            let d = end.xy() - start.xy();
+            g_low = crate::Matrix3::new(1.0, 0.0, -d.y, 0.0, 1.0, d.x, 0.0, 0.0, 1.0);
+        }
         if let Some(fej) = &mut self.fej {
             // G = [1 0 -dy; 0 1 dx; 0 0 1], (dx, dy) = p_{k+1|k} - p_{k|k-1}
             let d = predicted.pose.xy() - fej.propagated.xy();

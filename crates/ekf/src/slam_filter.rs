@@ -10,11 +10,19 @@ use crate::{
 
 /// The true state handed to the ideal EKF (a reference, not a usable filter), through
 /// [`SlamFilter::supply_truth`] only.
+///
+/// Before `predict`: `pose` and `pose_after`, the true poses at the start and at the end of the motion (the
+/// motion Jacobian spans the true displacement between them, the noise Jacobian is taken at the start; see
+/// [`crate::IdealEkf`]); `landmarks` unused. Before `update`: `pose`, the true pose at the time of the scan, and
+/// `landmarks`; `pose_after` unused.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TruthHint {
-    /// Before `predict`: the true pose at the START of the motion (where `G` and `V` are evaluated). Before
-    /// `update`: the true pose at the time of the scan.
+    /// Before `predict`: the true pose at the START of the motion. Before `update`: the true pose at the time
+    /// of the scan.
     pub pose: Vector3<Real>,
+    /// Before `predict`: the true pose at the END of the motion (the ideal EKF refuses to predict without it,
+    /// [`FilterError::MissingTrueEndPose`]). Unused by `update`.
+    pub pose_after: Option<Vector3<Real>>,
     /// Before `update`: the true position of every landmark observed in the scan, by id (unused by `predict`).
     pub landmarks: HashMap<u64, Vector2<Real>>,
 }

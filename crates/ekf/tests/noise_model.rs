@@ -150,6 +150,7 @@ fn the_ideal_filter_evaluates_q_at_the_true_range() {
         assert!((true_range - predicted).abs() > 0.1);
         let truth = TruthHint {
             pose: true_pose,
+            pose_after: None,
             landmarks: [(1, true_m1)].into(),
         };
         let mut a = f.clone();
@@ -179,18 +180,21 @@ fn mapped_ideal(mode: UpdateMode) -> IdealEkf {
     let placed = |range: Real, bearing: Real| range * Vector2::new(bearing.cos(), bearing.sin());
     f.supply_truth(TruthHint {
         pose: Vector3::zeros(),
+        pose_after: None,
         landmarks: [(1, placed(4.0, 0.3)), (2, placed(2.5, -0.9))].into(),
     })
     .expect("finite truth");
     f.update(&[rb(1, 4.0, 0.3, MODEL), rb(2, 2.5, -0.9, MODEL)])
         .expect("initialise");
-    f.supply_truth(TruthHint::default()).expect("finite truth");
-    f.predict(&Control::Odometry {
-        rot1: 0.05,
-        trans: 0.4,
-        rot2: 0.0,
+    let (rot1, trans, rot2) = (0.05, 0.4, 0.0);
+    f.supply_truth(TruthHint {
+        pose: Vector3::zeros(),
+        pose_after: Some(models::odometry_motion(&Vector3::zeros(), rot1, trans, rot2).pose),
+        landmarks: Default::default(),
     })
-    .expect("predict");
+    .expect("finite truth");
+    f.predict(&Control::Odometry { rot1, trans, rot2 })
+        .expect("predict");
     f
 }
 

@@ -51,17 +51,19 @@ fn agree_for(
     for t in 0..steps {
         let start = run.true_pose;
         let u = run.control();
+        let end = run.true_pose;
         if ideal {
             filter
                 .supply_truth(TruthHint {
                     pose: start,
+                    pose_after: Some(end),
                     ..TruthHint::default()
                 })
                 .expect("finite truth");
         }
         filter.predict(&u).expect("predict");
         oracle
-            .predict(&u, ideal.then_some(start))
+            .predict(&u, ideal.then_some((start, end)))
             .expect("oracle predict");
         let obs = run.observe();
         let truth = |id| run.true_landmark(id);
@@ -72,6 +74,7 @@ fn agree_for(
             filter
                 .supply_truth(TruthHint {
                     pose: run.true_pose,
+                    pose_after: None,
                     landmarks,
                 })
                 .expect("finite truth");

@@ -243,6 +243,7 @@ fn a_failing_update_leaves_the_state_unchanged() {
         ideal
             .supply_truth(TruthHint {
                 pose: Vector3::zeros(),
+                pose_after: None,
                 landmarks: [(1, placed(2.0, 0.3)), (2, placed(3.0, -0.3))].into(),
             })
             .expect("finite truth");

@@ -80,8 +80,18 @@ fn the_ideal_filter_refuses_to_run_without_the_truth() {
         0,
         "a refused prediction leaves the filter unchanged"
     );
-    // the truth is consumed by one operation: the update after a supplied predict has none
+    // the prediction needs the true pose at the end of the motion as well as at its start
     f.supply_truth(TruthHint::default()).unwrap();
+    let err = f.predict(&u).unwrap_err();
+    assert_eq!(err, FilterError::MissingTrueEndPose { step: 0 });
+    assert!(err.to_string().contains("pose_after"), "{err}");
+    assert_eq!(f.step(), 0);
+    // the truth is consumed by one operation: the update after a supplied predict has none
+    f.supply_truth(TruthHint {
+        pose_after: Some(Vector3::new(0.5, 0.05, 0.1)),
+        ..TruthHint::default()
+    })
+    .unwrap();
     f.predict(&u).unwrap();
     let obs = [Observation {
         id: Some(1),
@@ -111,6 +121,14 @@ fn the_ideal_filter_refuses_to_run_without_the_truth() {
     };
     assert!(matches!(
         f.supply_truth(bad),
+        Err(FilterError::NonFinite { .. })
+    ));
+    let bad_end = TruthHint {
+        pose_after: Some(Vector3::new(0.0, Real::INFINITY, 0.0)),
+        ..TruthHint::default()
+    };
+    assert!(matches!(
+        f.supply_truth(bad_end),
         Err(FilterError::NonFinite { .. })
     ));
 }
@@ -277,14 +295,16 @@ fn every_variant_recovers_the_truth_from_noise_free_data() {
             let mut truth = Vector3::zeros();
             for step in 0..300 {
                 let (v, omega, dt) = (1.0, 0.2, 0.1);
+                let start = truth;
+                truth = models::velocity_motion(&truth, v, omega, 0.0, dt).pose;
                 if f.needs_truth() {
                     f.supply_truth(TruthHint {
-                        pose: truth,
+                        pose: start,
+                        pose_after: Some(truth),
                         landmarks: HashMap::new(),
                     })
                     .unwrap();
                 }
-                truth = models::velocity_motion(&truth, v, omega, 0.0, dt).pose;
                 f.predict(&Control::Velocity { v, omega, dt }).unwrap();
                 let obs: Vec<Observation> = landmarks
                     .iter()
@@ -311,6 +331,7 @@ fn every_variant_recovers_the_truth_from_noise_free_data() {
                 if f.needs_truth() {
                     f.supply_truth(TruthHint {
                         pose: truth,
+                        pose_after: None,
                         landmarks: (0..landmarks.len())
                             .map(|i| (i as u64 + 1, landmarks[i]))
                             .collect(),
@@ -504,6 +525,7 @@ fn every_variant_reports_bad_input_as_an_error() {
             if f.needs_truth() {
                 f.supply_truth(TruthHint {
                     pose: Vector3::zeros(),
+                    pose_after: Some(Vector3::zeros()),
                     landmarks: [(1, Vector2::new(1.9, 0.6))].into_iter().collect(),
                 })
                 .unwrap();

@@ -1,15 +1,16 @@
 //! The filter variants behind `SlamFilter`: the ideal EKF takes the truth only through `supply_truth` and
 //! refuses to run without it (its numbers are checked against the dense oracle in `oracle_agreement`); the
 //! FEJ-EKF against a dense textbook FEJ over random runs and its propagation Jacobian by hand; FEJ and OC gain
-//! no information along the unobservable directions; every variant recovers the truth from noise-free data.
+//! no information along the unobservable directions, nor does the ideal EKF along the true ones with noisy
+//! odometry; every variant recovers the truth from noise-free data.
 
 use std::collections::HashMap;
 
 use ekfslam_ekf::oracle::DenseEkfSlam;
 use ekfslam_ekf::{
-    Control, CovarianceUpdate, EkfSlam, FejEkf, FilterConfig, FilterError, FilterKind, IdealEkf,
-    LandmarkInit, Matrix2, Matrix3, Measurement, MotionNoise, Observation, OcEkf, Real, SlamFilter,
-    TruthHint, UpdateMode, Vector2, Vector3, build_filter, models, wrap_angle,
+    Control, CovarianceUpdate, DMatrix, EkfSlam, FejEkf, FilterConfig, FilterError, FilterKind,
+    IdealEkf, LandmarkInit, Matrix2, Matrix3, Measurement, MotionNoise, Observation, OcEkf, Real,
+    SlamFilter, TruthHint, UpdateMode, Vector2, Vector3, build_filter, models, wrap_angle,
 };
 
 use crate::util::{ControlKind, MeasurementKind, RandomRun};
@@ -468,6 +469,155 @@ fn fej_and_oc_gain_no_information_along_the_unobservable_directions() {
                     "{update_mode:?}: the EKF should gain spurious information ({ekf_growth:e})"
                 );
             }
+        }
+    }
+}
+
+/// The robot rows `[I2 J p; 0 1]` of the unobservable directions `N` at robot position `p`, `J = [0 -1; 1 0]`.
+fn robot_directions(p: &Vector2<Real>) -> Matrix3<Real> {
+    Matrix3::new(1.0, 0.0, -p.y, 0.0, 1.0, p.x, 0.0, 0.0, 1.0)
+}
+
+/// The robot block `G` of a prediction, read from what it does to the robot-map cross-covariance
+/// (`Sigma_rm <- G Sigma_rm`), by least squares; `before`'s cross-covariance must have rank 3, so that it
+/// determines `G` (asserted, with the condition the tolerances below allow).
+fn motion_jacobian_of(before: &DMatrix<Real>, after: &DMatrix<Real>) -> Matrix3<Real> {
+    let n = before.nrows();
+    let s0 = before.view((0, 3), (3, n - 3)).into_owned();
+    let s1 = after.view((0, 3), (3, n - 3)).into_owned();
+    let sv = s0.singular_values();
+    assert!(
+        sv.min() > 1e-5 * sv.max(),
+        "the cross-covariance does not determine G: singular values {sv}"
+    );
+    // G S0 = S1, i.e. S0^T G^T = S1^T
+    let g_t = (s0.transpose().svd(true, true))
+        .solve(&s1.transpose(), 0.0)
+        .expect("an SVD with its vectors");
+    Matrix3::from_fn(|i, j| g_t[(j, i)])
+}
+
+/// The ideal EKF of Huang et al. (2010) takes every Jacobian at the true states; for a prediction that means
+/// across the TRUE displacement `p_{k+1} - p_k`. With noisy odometry, the displacement of the model evaluated
+/// at the true start pose with the odometry READING differs from it by the noise, and so would `G`. Here the
+/// true poses and the readings are drawn in the test (a seeded loop around a ring of landmarks, the truth
+/// moving by the reading plus noise), and for the ideal filter:
+///
+/// - `G N_k = N_{k+1}` on the robot rows, with `N` at the true positions, to `1e-10` of `|N|` (`G` read from
+///   the cross-covariance, whose conditioning the helper bounds; the landmark rows of `N` do not move);
+/// - the information along the true `N`, `N^T Sigma^-1 N`, is unchanged by every update (`H` at the truth:
+///   `H N = 0`; new rows `Gr N_r`), never grows in a prediction, and with no motion noise assumed stays the
+///   prior's over the whole run: the filter gains no information about the global frame. Rounding: `1e-9` of
+///   the prior information (the inverse of Sigma loses digits as the map grows; here they stay below 1e-11).
+///
+/// With `G` at the true start pose and the reading instead, both fail from the first steps (`G N_k - N_{k+1}`
+/// is a few percent of `|N|`; the first prediction adds about 1e-3 of the prior information).
+#[test]
+fn the_ideal_filter_gains_no_information_along_the_true_unobservable_directions() {
+    use rand::{RngExt, SeedableRng};
+    use rand_distr::{Distribution, Normal};
+
+    let landmarks: Vec<Vector2<Real>> = (0..8)
+        .map(|i| {
+            let a = i as Real * std::f64::consts::TAU / 8.0 + 0.3;
+            Vector2::new(5.0 * a.cos(), 5.0 * a.sin())
+        })
+        .collect();
+    let q = Matrix2::new(0.05 * 0.05, 0.0, 0.0, 0.02 * 0.02);
+    for (motion_noise, noise_free) in [
+        (MotionNoise::Additive(Matrix3::zeros()), true),
+        (alpha_config(ControlKind::Odometry).motion_noise, false),
+    ] {
+        for update_mode in [UpdateMode::Sequential, UpdateMode::Batch] {
+            let mut config = FilterConfig::new(motion_noise);
+            config.update_mode = update_mode;
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2010);
+            let unit = Normal::new(0.0, 1.0).unwrap();
+            let mut f = IdealEkf::new(Vector3::zeros(), p0(), config).unwrap();
+            let prior_info = p0().try_inverse().unwrap();
+            let scale = prior_info.amax();
+            let info = |f: &IdealEkf, robot: &Vector2<Real>| {
+                information_along_n(f, robot, |id| landmarks[id as usize - 1])
+            };
+            let (mut truth, mut last, mut g_checked) = (Vector3::zeros(), prior_info, 0);
+            for k in 0..150 {
+                // the odometry reading, and the true motion: the reading plus noise
+                let (rot1, trans, rot2) = (
+                    rng.random_range(0.0..0.15),
+                    rng.random_range(0.2..0.4),
+                    rng.random_range(0.0..0.1),
+                );
+                let start = truth;
+                truth = models::odometry_motion(
+                    &start,
+                    rot1 + 0.03 * unit.sample(&mut rng),
+                    trans + 0.05 * unit.sample(&mut rng),
+                    rot2 + 0.03 * unit.sample(&mut rng),
+                )
+                .pose;
+                let before = f.cov().clone();
+                f.supply_truth(TruthHint {
+                    pose: start,
+                    pose_after: Some(truth),
+                    landmarks: HashMap::new(),
+                })
+                .unwrap();
+                f.predict(&Control::Odometry { rot1, trans, rot2 }).unwrap();
+                let what = format!("{motion_noise:?} {update_mode:?} step {k}");
+                if f.landmark_ids().len() >= 3 {
+                    let g = motion_jacobian_of(&before, f.cov());
+                    let (n_k, n_next) =
+                        (robot_directions(&start.xy()), robot_directions(&truth.xy()));
+                    let err = (g * n_k - n_next).amax() / n_next.amax();
+                    assert!(err < 1e-10, "{what}: G N_k - N_k+1 is {err:e} of |N|");
+                    g_checked += 1;
+                }
+                let predicted = info(&f, &truth.xy());
+                let obs: Vec<Observation> = (landmarks.iter().enumerate())
+                    .filter(|(_, m)| (*m - truth.xy()).norm() < 7.0)
+                    .map(|(i, m)| {
+                        let z = models::range_bearing(&truth, m).z;
+                        Observation {
+                            id: Some(i as u64 + 1),
+                            z: Measurement::RangeBearing {
+                                range: z.x + 0.05 * unit.sample(&mut rng),
+                                bearing: z.y + 0.02 * unit.sample(&mut rng),
+                            },
+                            noise: q.into(),
+                        }
+                    })
+                    .collect();
+                f.supply_truth(TruthHint {
+                    pose: truth,
+                    pose_after: None,
+                    landmarks: (obs.iter().filter_map(|o| o.id))
+                        .map(|id| (id, landmarks[id as usize - 1]))
+                        .collect(),
+                })
+                .unwrap();
+                SlamFilter::update(&mut f, &obs).unwrap();
+                let updated = info(&f, &truth.xy());
+                let by_update = (updated - predicted).amax() / scale;
+                assert!(
+                    by_update < 1e-9,
+                    "{what}: the update changed it by {by_update:e}"
+                );
+                let by_prediction = (predicted - last).symmetric_eigen().eigenvalues.max() / scale;
+                assert!(
+                    by_prediction < 1e-9,
+                    "{what}: the prediction added {by_prediction:e}"
+                );
+                if noise_free {
+                    let from_prior = (updated - prior_info).amax() / scale;
+                    assert!(
+                        from_prior < 1e-9,
+                        "{what}: moved {from_prior:e} from the prior"
+                    );
+                }
+                last = updated;
+            }
+            assert!(g_checked > 100, "G checked at {g_checked} steps only");
+            assert_eq!(SlamFilter::landmark_ids(&f).len(), landmarks.len());
         }
     }
 }

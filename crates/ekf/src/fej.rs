@@ -107,58 +107,6 @@ pub(crate) struct Anchored {
     points: HashMap<u64, Vector2<Real>>,
 }
 
-/// Where FEJ and OC anchor their measurement Jacobians: the propagated pose and the landmarks' recorded points.
-pub(crate) struct Anchors<'a> {
-    pub pose: Vector3<Real>,
-    points: &'a HashMap<u64, Vector2<Real>>,
-}
-
-impl Anchors<'_> {
-    /// The recorded point of a mapped landmark (an error when it has none: a bug, reported).
-    pub fn point(&self, id: u64, step: u64) -> Result<Vector2<Real>, FilterError> {
-        (self.points.get(&id).copied())
-            .ok_or(FilterError::MissingLinearisationPoint { step, landmark: id })
-    }
-}
-
-/// A variant's measurement Jacobians and `Q` from its [`Anchors`] (FEJ: [`first_estimates`]; OC: the
-/// projection of `oc.rs`).
-pub(crate) type AnchoredCorrection =
-    fn(
-        &Anchors<'_>,
-        &Correcting<'_>,
-    ) -> Result<(MeasurementPrediction, Matrix2<Real>), FilterError>;
-
-/// An [`AnchoredCorrection`] with its anchors: the linearisation of one update. Initialisation at the
-/// estimate.
-struct AnchoredLinearisation<'a> {
-    anchors: Anchors<'a>,
-    correction: AnchoredCorrection,
-}
-
-impl MeasurementLinearisation for AnchoredLinearisation<'_> {
-    fn correction(
-        &self,
-        o: &Correcting<'_>,
-    ) -> Result<(MeasurementPrediction, Matrix2<Real>), FilterError> {
-        (self.correction)(&self.anchors, o)
-    }
-}
-
-/// FEJ's motion Jacobian: `G = [1 0 -dy; 0 1 dx; 0 0 1]` across `(dx, dy) = p_{k+1|k} - p_{k|k-1}`, the new
-/// propagated position minus the previous propagated one (not the corrected one); `V` at the estimate.
-struct FromPropagated(Vector2<Real>);
-
-impl MotionLinearisation for FromPropagated {
-    fn motion_jacobians(
-        &self,
-        m: &Moving<'_>,
-    ) -> Result<(Matrix3<Real>, Matrix3<Real>), FilterError> {
-        let d = m.predicted.pose.xy() - self.0;
-        Ok((across_displacement(&d), m.predicted.dg_du))
-    }
-}
-
 impl Anchored {
     pub(crate) fn new(
         initial_pose: Vector3<Real>,
@@ -220,5 +168,57 @@ fn record_points(
         {
             points.insert(id, m + shift);
         }
+    }
+}
+
+/// Where FEJ and OC anchor their measurement Jacobians: the propagated pose and the landmarks' recorded points.
+pub(crate) struct Anchors<'a> {
+    pub pose: Vector3<Real>,
+    points: &'a HashMap<u64, Vector2<Real>>,
+}
+
+impl Anchors<'_> {
+    /// The recorded point of a mapped landmark (an error when it has none: a bug, reported).
+    pub fn point(&self, id: u64, step: u64) -> Result<Vector2<Real>, FilterError> {
+        (self.points.get(&id).copied())
+            .ok_or(FilterError::MissingLinearisationPoint { step, landmark: id })
+    }
+}
+
+/// A variant's measurement Jacobians and `Q` from its [`Anchors`] (FEJ: [`first_estimates`]; OC: the
+/// projection of `oc.rs`).
+pub(crate) type AnchoredCorrection =
+    fn(
+        &Anchors<'_>,
+        &Correcting<'_>,
+    ) -> Result<(MeasurementPrediction, Matrix2<Real>), FilterError>;
+
+/// An [`AnchoredCorrection`] with its anchors: the linearisation of one update. Initialisation at the
+/// estimate.
+struct AnchoredLinearisation<'a> {
+    anchors: Anchors<'a>,
+    correction: AnchoredCorrection,
+}
+
+impl MeasurementLinearisation for AnchoredLinearisation<'_> {
+    fn correction(
+        &self,
+        o: &Correcting<'_>,
+    ) -> Result<(MeasurementPrediction, Matrix2<Real>), FilterError> {
+        (self.correction)(&self.anchors, o)
+    }
+}
+
+/// FEJ's motion Jacobian: `G = [1 0 -dy; 0 1 dx; 0 0 1]` across `(dx, dy) = p_{k+1|k} - p_{k|k-1}`, the new
+/// propagated position minus the previous propagated one (not the corrected one); `V` at the estimate.
+struct FromPropagated(Vector2<Real>);
+
+impl MotionLinearisation for FromPropagated {
+    fn motion_jacobians(
+        &self,
+        m: &Moving<'_>,
+    ) -> Result<(Matrix3<Real>, Matrix3<Real>), FilterError> {
+        let d = m.predicted.pose.xy() - self.0;
+        Ok((across_displacement(&d), m.predicted.dg_du))
     }
 }

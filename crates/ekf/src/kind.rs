@@ -47,6 +47,15 @@ impl FilterKind {
         }
     }
 
+    /// The spelling scenario files write (`standard` for the standard EKF, as they always have; every name and
+    /// alias reads back).
+    pub fn config_name(self) -> &'static str {
+        match self {
+            FilterKind::Standard => "standard",
+            other => other.name(),
+        }
+    }
+
     /// Whether the variant associates observations without ids and manages its landmarks
     /// ([`crate::Association::Anonymous`]): only the standard EKF does. [`crate::build_filter`] refuses that
     /// association for every other variant, and a scenario's validation asks this same question.

@@ -150,8 +150,15 @@ pub fn run(
             .map(|s| crate::metrics::label(s.truth, s.id))
             .collect();
         if filter.needs_truth() {
+            // The motion's Jacobian at the true states at both ends (Huang et al.'s ideal EKF).
             let start = previous_truth.ok_or(RunError::NoTruthForIdeal { step: k })?;
-            filter.supply_truth(truth_hint(start, &[], source.true_landmarks()))?;
+            let end = input
+                .true_pose
+                .ok_or(RunError::NoTruthForIdeal { step: k })?;
+            filter.supply_truth(ekf::TruthHint {
+                pose_after: Some(Vector3::from(end)),
+                ..truth_hint(start, &[], source.true_landmarks())
+            })?;
         }
         filter.predict(&input.control)?;
         if filter.needs_truth() {
@@ -437,6 +444,7 @@ fn truth_hint(
 ) -> ekf::TruthHint {
     ekf::TruthHint {
         pose: Vector3::from(pose),
+        pose_after: None,
         landmarks: observations
             .iter()
             .filter_map(|o| {

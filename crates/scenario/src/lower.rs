@@ -192,15 +192,7 @@ fn filter_setup(s: &Scenario) -> Result<FilterSetup, LowerError> {
     };
     let sigma0 = diag_cov(f.initial_sigma.unwrap_or(s.robot.initial_sigma));
     Ok(FilterSetup {
-        kind: match f.variant {
-            scenario::Variant::Standard => ekf::FilterKind::Standard,
-            scenario::Variant::Ideal => ekf::FilterKind::Ideal,
-            scenario::Variant::Fej => ekf::FilterKind::Fej,
-            scenario::Variant::Oc => ekf::FilterKind::Oc,
-            scenario::Variant::Iekf => ekf::FilterKind::Iekf,
-            scenario::Variant::Ukf => ekf::FilterKind::Ukf,
-            scenario::Variant::Eif => ekf::FilterKind::Eif,
-        },
+        kind: f.variant.0,
         config,
         association_name: match f.association {
             scenario::Association::KnownIds => "known_ids",

@@ -249,24 +249,22 @@ impl Default for Controller {
     }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Variant {
-    /// The standard EKF (`"standard"`, or `"ekf"`).
-    #[serde(alias = "ekf")]
-    Standard,
-    /// The ideal EKF, linearised at the truth: a reference for consistency studies (simulated sources).
-    Ideal,
-    /// First-estimates Jacobians (Huang et al.).
-    Fej,
-    /// Observability-constrained EKF (projection form).
-    Oc,
-    /// Iterated EKF (Gauss–Newton per correction).
-    Iekf,
-    /// UKF-SLAM.
-    Ukf,
-    /// The EKF in information form.
-    Eif,
+/// `filter.variant`: a built-in variant by any of its names. The names are [`ekfslam_ekf::FilterKind`]'s, the one
+/// list of them; a scenario file is written with [`ekfslam_ekf::FilterKind::config_name`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Variant(pub ekfslam_ekf::FilterKind);
+
+impl Serialize for Variant {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.0.config_name())
+    }
+}
+
+impl<'de> Deserialize<'de> for Variant {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        let name = String::deserialize(d)?;
+        name.parse().map(Variant).map_err(serde::de::Error::custom)
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -488,7 +486,7 @@ impl Default for Sensor {
 impl Default for Filter {
     fn default() -> Self {
         Self {
-            variant: Variant::Standard,
+            variant: Variant(ekfslam_ekf::FilterKind::Standard),
             motion_noise: MotionNoiseKind::Alphas,
             alphas: None,
             additive_r: None,

@@ -191,7 +191,7 @@ impl Scenario {
                 "anonymous detections need a data association other than \"known_ids\": set filter.association = \"nn\", \"gnn\" or \"jcbb\", or report_ids = true",
             );
         }
-        if !known_ids && self.filter.variant != Variant::Standard {
+        if !known_ids && !self.filter.variant.0.associates_without_ids() {
             c.fail(
                 "filter.association",
                 "association without ids is offered by the standard filter only: set filter.variant = \"ekf\" or association = \"known_ids\"",
@@ -627,7 +627,7 @@ mod tests {
         // Only the standard filter associates without ids: refused, not silently run with known ids.
         let mut s = square();
         s.filter.association = Association::Nn;
-        s.filter.variant = Variant::Ukf;
+        s.filter.variant = Variant(ekfslam_ekf::FilterKind::Ukf);
         let v = assert_schema_keys(&s);
         assert_eq!(v.len(), 1, "{v:#?}");
         assert_eq!(v[0].key, "filter.association");

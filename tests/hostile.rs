@@ -1,4 +1,4 @@
-//! Issue 14: hostile input and faults, end to end. Each test names what went wrong before.
+//! Regression: hostile input and faults, end to end. Each test names what went wrong before.
 
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};

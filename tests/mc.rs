@@ -360,7 +360,7 @@ fn mc_summary_has_the_documented_fields_and_every_run_repeats_with_its_seed() {
 
 #[test]
 fn bounds_match_the_tabulated_values() {
-    // references.md §3: two-sided 95 % bounds of the average pose NEES (3 dof) over M runs, and a 2-dof NIS.
+    // Two-sided 95 % bounds of the average pose NEES (3 dof) over M runs, and a 2-dof NIS.
     let table = [
         (1usize, 0.216, 9.348),
         (25, 2.12, 4.03),

@@ -1,4 +1,4 @@
-//! The filter's range-dependent noise must not bias the map (issue 10). The simulator draws σ_r = σ_r0 + k_r·r at
+//! The filter's range-dependent noise must not bias the map. The simulator draws σ_r = σ_r0 + k_r·r at
 //! the true range; when the filter evaluated its Q at the *measured* range, long readings got less weight and every
 //! landmark was pulled towards the robot by about 2·k_r·σ (square, 200 runs: −2.2 mm radially, ≈ 3 standard errors).
 //! The filter now evaluates the model at its predicted range, so the pooled signed radial error must be zero within

@@ -1,4 +1,4 @@
-//! Real data and calibration (issue 11): `ekfslam calibrate` against a simulator whose noise is known, the label
+//! Real data and calibration: `ekfslam calibrate` against a simulator whose noise is known, the label
 //! check on an exported run with two barcodes swapped, and UTIAS MRCLAM Dataset 2 replayed with its calibration.
 
 use std::path::Path;

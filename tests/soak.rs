@@ -1,4 +1,4 @@
-//! Soak (issue 14), behind `EKFSLAM_FULL_TESTS=1`: 10⁵ steps of loop_closure with clutter, many laps.
+//! Soak, behind `EKFSLAM_FULL_TESTS=1`: 10⁵ steps of loop_closure with clutter, many laps.
 //! The filter's covariance stays symmetric and positive semi-definite at every checkpoint, the process's memory
 //! stays flat once the map is complete, and a run of the same length through the binary writes outputs that parse.
 

@@ -1,4 +1,7 @@
-//! `ekfslam`: argument parsing, printing and exit codes. The work lives in `ekfslam-harness`.
+//! `ekfslam`: argument parsing, printing and exit codes. The work lives in the library crates.
+
+// The doc comments below are clap's help texts, written for a terminal: `<name>` there is a placeholder, not HTML.
+#![allow(rustdoc::invalid_html_tags)]
 
 use std::path::PathBuf;
 use std::process::ExitCode;

@@ -52,7 +52,7 @@ pub fn error_message(e: &(dyn std::error::Error + 'static)) -> String {
 mod tests {
     use super::*;
 
-    /// Issue 14: filter failures printed their cause twice ("filter failed: X: X").
+    /// Regression: filter failures printed their cause twice ("filter failed: X: X").
     #[test]
     fn an_error_prints_each_cause_once() {
         let filter = ekfslam_ekf::FilterError::NotPositiveDefinite {

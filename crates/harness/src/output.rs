@@ -371,7 +371,7 @@ mod tests {
         );
     }
 
-    /// Issue 14: a full disk. The writer is injected (no unprivileged small filesystem here): this covers the
+    /// Regression: a full disk. The writer is injected (no unprivileged small filesystem here): this covers the
     /// message and that nothing is left behind, not the kernel's behaviour on a real full disk.
     #[test]
     fn a_full_disk_names_the_file_and_its_cause_and_leaves_nothing() {
@@ -385,7 +385,7 @@ mod tests {
         assert!(left.is_empty(), "nothing half-written: {left:?}");
     }
 
-    /// Issue 14: result files were created 0600 while the `.rrd` was 0644.
+    /// Regression: result files were created 0600 while the `.rrd` was 0644.
     #[cfg(unix)]
     #[test]
     fn result_files_get_the_usual_mode_of_a_new_file() {
@@ -399,7 +399,7 @@ mod tests {
         assert_eq!(mode(&ours), mode(&usual));
     }
 
-    /// Issue 14: `--save` onto a FIFO or device replaced it with a regular file; `run x.toml --save x.toml`
+    /// Regression: `--save` onto a FIFO or device replaced it with a regular file; `run x.toml --save x.toml`
     /// overwrote the scenario.
     #[cfg(unix)]
     #[test]
@@ -426,7 +426,7 @@ mod tests {
         assert_eq!(std::fs::read_to_string(&input).unwrap(), "name = 'x'");
     }
 
-    /// Issue 14: two runs into one folder shared a temporary name and left a corrupt recording.
+    /// Regression: two runs into one folder shared a temporary name and left a corrupt recording.
     #[test]
     fn a_second_writer_into_a_locked_folder_fails_clearly_until_the_first_is_done() {
         let dir = tempfile::tempdir().unwrap();
@@ -441,7 +441,7 @@ mod tests {
         assert!(ResultFiles::create(dir.path()).is_ok());
     }
 
-    /// Issue 14: on a full disk `run --no-record` failed but left `scenario.toml` behind, a folder that looked like
+    /// Regression: on a full disk `run --no-record` failed but left `scenario.toml` behind, a folder that looked like
     /// results. (The failure here is a missing subfolder, which fails the same write path.)
     #[test]
     fn a_failed_result_file_takes_the_command_s_earlier_files_with_it() {

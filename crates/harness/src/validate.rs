@@ -66,7 +66,7 @@ fn validate_one(path: &Path) -> Result<(), ValidateError> {
 mod tests {
     use super::*;
 
-    /// Issue 14: scenarios whose filter cannot start (a singular assumed sensor noise with a noisy world, an
+    /// Regression: scenarios whose filter cannot start (a singular assumed sensor noise with a noisy world, an
     /// absurd prior) validated and were found only by `run`.
     #[test]
     fn validate_runs_the_first_steps_and_reports_a_filter_that_cannot_start() {

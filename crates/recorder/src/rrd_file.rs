@@ -346,7 +346,7 @@ mod tests {
         }
     }
 
-    /// Issue 16: Rerun's `FileSink` only logs a failed footer write, and the recorder published the file. Room
+    /// Regression: Rerun's `FileSink` only logs a failed footer write, and the recorder published the file. Room
     /// for the header alone: the body's flush succeeds, and only the footer's write can fail.
     #[test]
     fn a_failed_write_of_the_footer_is_an_error() {

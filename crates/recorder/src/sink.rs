@@ -155,7 +155,7 @@ mod tests {
             partial_path(Path::new("")),
             Err(RecorderError::InvalidSavePath { .. })
         ));
-        // Issue 14: `--save /dev/full` (as root) replaced the device node with a regular file.
+        // Regression: `--save /dev/full` (as root) replaced the device node with a regular file.
         #[cfg(unix)]
         assert!(matches!(
             partial_path(Path::new("/dev/null")),

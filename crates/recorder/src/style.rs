@@ -84,7 +84,7 @@ pub fn series_style(path: &str) -> (&'static str, Rgba, f32) {
 const MAX_CORRELATION_LABELS: usize = 10;
 
 /// Row labels of an n×n correlation image of the state `[x, y, θ, m₁ₓ, m₁ᵧ, …]`, in the image's pixel
-/// coordinates (y down), left of the image: "pose x y θ" at the middle pose row, then "L<id>" at each
+/// coordinates (y down), left of the image: "pose x y θ" at the middle pose row, then "L`id`" at each
 /// landmark's first row (ids from
 /// `landmarks` when it lists one per state pair — the runner passes them in slot order — else the slot index).
 pub fn correlation_labels(

@@ -5,7 +5,7 @@
 pub const SUMMARY: &str = "summary.json";
 pub const STEPS: &str = "steps.csv";
 pub const TIMING: &str = "timing.json";
-/// Optional: per-landmark truth, estimate and covariance (issue 15 §2). Columns in [`landmarks`].
+/// Optional: per-landmark truth, estimate and covariance. Columns in [`landmarks`].
 pub const LANDMARKS: &str = "landmarks.csv";
 
 /// Files of a Monte-Carlo folder.

@@ -3,12 +3,12 @@
 //! set — and its lowering into the [`RunConfig`] every command runs. Angles are degrees in files (`*_deg`) and
 //! radians from the lowering on.
 //!
-//! The path of a scenario, one way: [`locate::scenario_source`] (a built-in name or a file) → [`load`] (parse, apply
+//! The path of a scenario, one way: [`locate::scenario_source`] (a built-in name or a file) → [`load()`] (parse, apply
 //! the overrides, validate, every problem located as `file:line:column` or the `--set` at fault) → [`lower::lower`]
 //! → [`RunConfig`]. [`load_config`] does all of it once.
 //!
 //! - [`schema`]: the serde types, with every default (writing a parsed scenario back repeats the run exactly).
-//! - [`load`], [`error`], [`keys`]: reading and parsing, located problems, key paths in one spelling
+//! - [`mod@load`], [`error`], [`keys`]: reading and parsing, located problems, key paths in one spelling
 //!   (`world.obstacles[0].radius`).
 //! - [`overrides`]: `--set key.path=value` and the flags that set top-level keys.
 //! - [`validate`]: the range and cross-field rules of the schema (the simulator's own rules applied to the values

@@ -195,7 +195,7 @@ mod tests {
         assert_eq!(Override::flag("seed", "3").label(), "--seed 3");
     }
 
-    /// Issue 14: a key of 20 000 dotted parts nested as many tables and overflowed the stack (abort, no message).
+    /// Regression: a key of 20 000 dotted parts nested as many tables and overflowed the stack (abort, no message).
     #[test]
     fn a_key_of_thousands_of_parts_is_refused_with_the_limit() {
         let key = vec!["a"; 20_000].join(".");
@@ -208,7 +208,7 @@ mod tests {
         assert!(e.to_string().contains("at most 16 parts"), "{e}");
     }
 
-    /// Issue 14: `--set 'sensor.max_range=3\nsensor.fov_deg=9999'` set max_range and silently dropped the rest.
+    /// Regression: `--set 'sensor.max_range=3\nsensor.fov_deg=9999'` set max_range and silently dropped the rest.
     #[test]
     fn a_value_spanning_lines_is_refused_not_truncated() {
         let e = "sensor.max_range=3\nsensor.fov_deg=9999"

@@ -117,7 +117,7 @@ pub struct Robot {
     pub initial_pose: [f64; 3],
     /// Standard deviations of the prior Σ0 `[σx, σy, σθ_deg]`; when not zero, the true start is drawn from N(μ0, Σ0).
     pub initial_sigma: [f64; 3],
-    /// Velocity-model noise α1…α6 (references.md §2): variances α1 v² + α2 ω², α3 v² + α4 ω², α5 v² + α6 ω².
+    /// Velocity-model noise α1…α6: variances α1 v² + α2 ω², α3 v² + α4 ω², α5 v² + α6 ω².
     pub alphas: [f64; 6],
     /// Where the α-noise enters: `actuation` (the truth executes the perturbed command, Thrun) or `odometry` (the
     /// truth executes the command, the filter is told a noisy reading of it, Huang et al. and the UTIAS data).
@@ -365,7 +365,7 @@ pub struct Filter {
     pub confirm_sightings: u32,
     /// … within this many scans from its first sighting, else dropped.
     pub confirm_window: u32,
-    /// Weight λ of the newest search in a confirmed landmark's quality, q ← (1 − λ) q + λ·[seen].
+    /// Weight λ of the newest search in a confirmed landmark's quality, q ← (1 − λ) q + λ·\[seen\].
     pub quality_gain: f64,
     /// A confirmed landmark whose quality falls below this is removed …
     pub min_quality: f64,

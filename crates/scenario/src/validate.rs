@@ -551,7 +551,7 @@ mod tests {
         assert_eq!(assert_schema_keys(&s).len(), 2);
     }
 
-    /// Issue 14: a 200 000-character `name` validated and then failed on the file name; `prior_variance = 1e300`
+    /// Regression: a 200 000-character `name` validated and then failed on the file name; `prior_variance = 1e300`
     /// validated and then failed at the first update.
     #[test]
     fn a_long_name_and_an_absurd_prior_variance_are_refused_with_their_limit() {

@@ -72,7 +72,7 @@ pub(crate) fn generate(
 /// Huang, Mourikis and Roumeliotis's map rule (2010, §VI) for a circular path of `radius` about `center`:
 /// landmark i at an angle drawn uniformly in [0, 2π) and a distance d drawn uniformly in `offset` = [d_min, d_max]
 /// from the path, inside it (radius − d) for even i and outside (radius + d) for odd i, so half are on each side.
-/// Draws from the landmark stream of `seed` ([`RngStream::Landmarks`]), two numbers per landmark (angle, then
+/// Draws from the landmark stream of `seed` ([`crate::rng::RngStream::Landmarks`]), two numbers per landmark (angle, then
 /// distance), so a seed gives one map forever. Used to write a scenario's `list` layout once (the
 /// `huang_map` example), never at run time: every run and every tool then sees the same map.
 pub fn ring_band(

@@ -1,4 +1,4 @@
-//! Issue 14: sizes a user controls are refused above documented limits, with the field and the limit in the
+//! Regression: sizes a user controls are refused above documented limits, with the field and the limit in the
 //! message, before anything is allocated for them; and inside the limits the simulator is exact.
 
 use crate::alloc::bytes_allocated_by;

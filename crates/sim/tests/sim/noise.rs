@@ -1,4 +1,4 @@
-//! Noise tests with power (issue 10 §4): each must fail on a 10 % error in a standard deviation, not only on
+//! Noise tests with power: each must fail on a 10 % error in a standard deviation, not only on
 //! gross ones. Fixed seeds; every bound is two-sided at 1e-3 per statistic, from statrs or from the
 //! Dvoretzky–Kiefer–Wolfowitz inequality (exact for any n), so a correct simulator fails one by chance with
 //! probability about 1e-3 per statistic — and at a fixed seed the verdict is deterministic.

@@ -346,7 +346,7 @@ fn an_unreachable_waypoint_is_given_up_and_the_plan_goes_on() {
     );
 }
 
-/// Issue 14: `plan.laps = 4294967295` expanded every lap into legs up front (19.7 GB whatever `--steps` said).
+/// Regression: `plan.laps = 4294967295` expanded every lap into legs up front (19.7 GB whatever `--steps` said).
 /// Legs are now generated as the controller reaches them: building a plan allocates the same few bytes for
 /// any number of laps, and a run of such a plan is bounded by the caller's step count.
 #[test]

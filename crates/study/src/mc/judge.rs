@@ -6,7 +6,7 @@ use ekfslam_harness::metrics::mean;
 use super::statistic::{JudgedStep, Statistic};
 use super::summary::{StatSummary, Verdict};
 
-/// One statistic judged: the verdict from the per-run averages ([`verdict_rule`]), the per-step picture described.
+/// One statistic judged: the verdict from the per-run averages ([`super::verdict_rule`]), the per-step picture described.
 pub fn judge(
     statistic: Statistic,
     judged: &[JudgedStep],

@@ -9,12 +9,12 @@
 //! bounds, not by a χ² test on a time average.
 //!
 //! Memory does not grow with the number of runs: runs are carried out in blocks of [`RUN_BLOCK`] (in parallel
-//! within a block), each block is reduced into the per-step accumulators ([`steps::StepAccumulator`]) and the
+//! within a block), each block is reduced into the per-step accumulators (`steps::StepAccumulator`) and the
 //! study's totals in run-index order, and its rows of `mc_runs.csv` are written before the next block starts. What
 //! stays per run is four numbers (its time averages, the sample of the verdict's test). Seeds are derived from the
 //! run index when a run starts.
 //!
-//! Every sum is exact until it is read ([`exact::ExactSum`]), so the accumulation ([`Accumulation`]) of any
+//! Every sum is exact until it is read (`exact::ExactSum`), so the accumulation (`Accumulation`) of any
 //! consecutive slices of the runs merges into that of the whole study bit for bit: [`shard`] (`mc --shard`,
 //! `ekfslam merge`) and `ekfslam sweep` rest on it.
 

@@ -3,7 +3,7 @@
 //! merges the slices in run order into the files of the unsharded study, byte for byte (except `mc_timing.json`,
 //! and the recording's Rerun ids and clock).
 //!
-//! Why the bytes are the same: every sum of the study is exact until it is read ([`super::exact::ExactSum`]),
+//! Why the bytes are the same: every sum of the study is exact until it is read (`ExactSum`),
 //! every count is an integer, the exact quantiles keep every value (in run order), the sketches add integer bin
 //! counts, and what is kept per run (the verdict's samples, `mc_runs.csv`, the bumped seeds) is concatenated in
 //! run order. So the merged accumulation is the one a single process would have made, and it is finished by the

@@ -77,7 +77,7 @@ pub struct McSummary {
     pub confidence: f64,
     /// Run `i` has the seed `run_seed(base_seed, i)` (column `seed` of `mc_runs.csv`).
     pub base_seed: u64,
-    /// Pose NEES dof and the bounds of its M-run average (references.md §3: M = 50 → [2.36, 3.72]).
+    /// Pose NEES dof and the bounds of its M-run average (M = 50 → [2.36, 3.72]).
     pub dof: usize,
     pub bounds: [f64; 2],
     /// Pose NEES (3 dof), time average of the per-step mean over runs (3 when consistent), and of the median.

@@ -7,6 +7,8 @@
 //! - [`window`] — the α1…α6 by maximum likelihood over windows of consecutive steps (first-order
 //!   propagation of the per-step noise through the window), with the ground truth's jitter fitted beside
 //!   them: for real data, whose ground truth jitters by more than a short step moves.
+//! - [`velocity`] — the velocity motion model both odometry fits use: a step's end pose and its
+//!   Jacobians.
 //! - [`sensor`] — range-bearing sensor: σ_r0, k_r (σ_r = σ_r0 + k_r·r) and σ_b from per-measurement
 //!   residuals, robustly; the sensor floor (each landmark mapped from its measurements at the true poses).
 //! - `ml` (private) — the maximum-likelihood fit both use: a zero-mean normal residual whose variance or
@@ -15,4 +17,5 @@
 mod ml;
 pub mod motion;
 pub mod sensor;
+pub mod velocity;
 pub mod window;

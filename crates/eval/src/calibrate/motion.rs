@@ -17,6 +17,8 @@
 //! are not the model's; the caller leaves them out.
 
 use crate::calibrate::ml::{Link, fit};
+pub use crate::calibrate::velocity::arc_end;
+use crate::calibrate::velocity::sinc;
 use crate::error::EvalError;
 use crate::stats::{rms, wrap_angle};
 
@@ -47,29 +49,6 @@ pub struct RecoveredControl {
     pub gamma: Option<f64>,
     /// Total heading rate wrap(θ_end − θ_start)/dt = ω̂ + γ̂.
     pub heading_rate: f64,
-}
-
-/// sin(a)/a, by its Taylor series near 0.
-pub(crate) fn sinc(a: f64) -> f64 {
-    if a.abs() < 1e-4 {
-        let a2 = a * a;
-        1.0 - a2 / 6.0 + a2 * a2 / 120.0
-    } else {
-        a.sin() / a
-    }
-}
-
-/// The end of the arc at (v, ω) for dt from `start`, without a final rotation (as the simulator's
-/// `arc_motion`): the chord v·dt·sinc(ω dt/2) along the mid-heading θ + ω dt/2.
-pub fn arc_end(start: [f64; 3], v: f64, omega: f64, dt: f64) -> [f64; 3] {
-    let half = 0.5 * omega * dt;
-    let chord = v * dt * sinc(half);
-    let mid = start[2] + half;
-    [
-        start[0] + chord * mid.cos(),
-        start[1] + chord * mid.sin(),
-        wrap_angle(start[2] + omega * dt),
-    ]
 }
 
 /// Inverts a step's true increment into (v̂, ω̂, γ̂).

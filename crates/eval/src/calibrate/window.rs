@@ -39,7 +39,8 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-use crate::calibrate::motion::{MotionStep, OdometryScale, recover_control, sinc, validate};
+use crate::calibrate::motion::{MotionStep, OdometryScale, recover_control, validate};
+pub use crate::calibrate::velocity::{StepJacobians, step_with_jacobians};
 use crate::error::EvalError;
 use crate::stats::wrap_angle;
 
@@ -76,64 +77,6 @@ pub struct WindowAlphaFit {
     pub iterations: usize,
     /// Whether the scoring converged before its cap of 1000 iterations.
     pub converged: bool,
-}
-
-/// A nominal step of the velocity model and its Jacobians.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct StepJacobians {
-    /// The end pose [x, y, θ] (θ not wrapped, so that it is smooth in the inputs).
-    pub end: [f64; 3],
-    /// ∂x′/∂x (3×3).
-    pub dend_dstart: Matrix3<f64>,
-    /// ∂x′/∂(v, ω, γ) (3×3).
-    pub dend_dcontrol: Matrix3<f64>,
-}
-
-/// d sinc(a)/da = (a cos a − sin a)/a², by its series −a/3 + a³/30 near 0.
-fn dsinc(a: f64) -> f64 {
-    if a.abs() < 1e-3 {
-        -a / 3.0 + a * a * a / 30.0
-    } else {
-        (a * a.cos() - a.sin()) / (a * a)
-    }
-}
-
-/// The step x′ = f(x, v, ω, γ) of the velocity model with a final rotation, and its Jacobians.
-///
-/// With h = ω dt/2, the chord c = v dt sinc(h) and the mid-heading m = θ + h:
-/// x′ = x + c cos m, y′ = y + c sin m, θ′ = θ + (ω + γ) dt. Hence
-/// - ∂x′/∂x = [[1, 0, −c sin m], [0, 1, c cos m], [0, 0, 1]];
-/// - ∂/∂v: ∂c/∂v = dt sinc(h), so (dt sinc(h) cos m, dt sinc(h) sin m, 0);
-/// - ∂/∂ω: ∂c/∂ω = v dt sinc′(h) dt/2 and ∂m/∂ω = dt/2, so
-///   (∂c/∂ω cos m − c sin m dt/2, ∂c/∂ω sin m + c cos m dt/2, dt);
-/// - ∂/∂γ = (0, 0, dt).
-pub fn step_with_jacobians(start: [f64; 3], v: f64, omega: f64, dt: f64) -> StepJacobians {
-    let h = 0.5 * omega * dt;
-    let chord = v * dt * sinc(h);
-    let mid = start[2] + h;
-    let (s, c) = mid.sin_cos();
-    let dchord_dv = dt * sinc(h);
-    let dchord_dw = v * dt * dsinc(h) * 0.5 * dt;
-    let half_dt = 0.5 * dt;
-    StepJacobians {
-        end: [
-            start[0] + chord * c,
-            start[1] + chord * s,
-            start[2] + omega * dt,
-        ],
-        dend_dstart: Matrix3::new(1.0, 0.0, -chord * s, 0.0, 1.0, chord * c, 0.0, 0.0, 1.0),
-        dend_dcontrol: Matrix3::new(
-            dchord_dv * c,
-            dchord_dw * c - chord * s * half_dt,
-            0.0,
-            dchord_dv * s,
-            dchord_dw * s + chord * c * half_dt,
-            0.0,
-            0.0,
-            dt,
-            dt,
-        ),
-    }
 }
 
 /// One window: its residual and its covariance S = `fixed` + Σⱼ θⱼ `coefficients[j]`.
@@ -488,59 +431,6 @@ mod tests {
     use rand_distr::{Distribution, StandardNormal};
 
     const ALPHAS: [f64; 6] = [0.01, 0.002, 0.003, 0.02, 0.001, 0.005];
-
-    #[test]
-    fn step_jacobians_match_central_differences() {
-        let mut rng = ChaCha8Rng::seed_from_u64(80);
-        for i in 0..300 {
-            let start = [
-                rng.random_range(-5.0..5.0),
-                rng.random_range(-5.0..5.0),
-                if i % 5 == 0 {
-                    std::f64::consts::PI - 1e-7
-                } else {
-                    rng.random_range(-3.1..3.1)
-                },
-            ];
-            let v = rng.random_range(-1.5..1.5);
-            // ω = 0, ω at the series thresholds of sinc (|h| = 1e-4) and sinc′ (|h| = 1e-3), and general.
-            let omega = match i % 4 {
-                0 => 0.0,
-                1 => 2e-3 * if i % 8 == 1 { 1.0 } else { -1.0 },
-                2 => 2e-2,
-                _ => rng.random_range(-3.0..3.0),
-            };
-            let dt = 0.1;
-            let gamma = 0.0;
-            let f = |x: [f64; 3], u: [f64; 3]| {
-                let j = step_with_jacobians(x, u[0], u[1], dt);
-                Vector3::new(j.end[0], j.end[1], j.end[2] + u[2] * dt)
-            };
-            let u = [v, omega, gamma];
-            let j = step_with_jacobians(start, v, omega, dt);
-            let h = 1e-6;
-            for k in 0..3 {
-                let (mut xp, mut xm) = (start, start);
-                xp[k] += h;
-                xm[k] -= h;
-                let fd = (f(xp, u) - f(xm, u)) / (2.0 * h);
-                let an = j.dend_dstart.column(k);
-                assert!(
-                    (fd - an).amax() < 1e-8 * (1.0 + an.amax()),
-                    "{i} dx{k}: {fd} vs {an}"
-                );
-                let (mut up, mut um) = (u, u);
-                up[k] += h;
-                um[k] -= h;
-                let fd = (f(start, up) - f(start, um)) / (2.0 * h);
-                let an = j.dend_dcontrol.column(k);
-                assert!(
-                    (fd - an).amax() < 1e-8 * (1.0 + an.amax()),
-                    "{i} du{k}: {fd} vs {an}"
-                );
-            }
-        }
-    }
 
     /// A plan-like command: straight legs, turns in place, arcs.
     fn command(rng: &mut ChaCha8Rng) -> (f64, f64) {

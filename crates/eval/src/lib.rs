@@ -16,6 +16,7 @@
 //! - [`calibrate`] — estimators behind `ekfslam calibrate`: odometry scale and time offset, motion noise
 //!   α1…α6 by maximum likelihood (per step, or over windows with the ground truth's jitter fitted beside
 //!   them), an additive R, the range-bearing sensor noise (robust), and the sensor floor.
+//! - [`chi2`] — the default confidence and the χ² bounds of an average of M NEES or NIS statistics.
 //! - [`verdict`] — the Monte-Carlo verdict: a Student-t test of the per-run time averages of NEES/dof across
 //!   runs, Bonferroni over the statistics judged together.
 //! - [`wrap_angle`] — the angle wrap to (−π, π], bit-identical to the filter's.
@@ -26,6 +27,7 @@ pub mod align;
 pub mod association;
 pub mod ate;
 pub mod calibrate;
+pub mod chi2;
 mod error;
 pub mod gospa;
 pub mod labels;

@@ -1,5 +1,5 @@
-//! Estimators behind `ekfslam calibrate` (issue 11 §1), over plain data the harness gathers from a source
-//! with ground truth.
+//! Estimators behind `ekfslam calibrate`, which fits a scenario's noise parameters (odometry and sensor) to a
+//! recorded log with ground truth, over plain data the harness gathers from that source.
 //!
 //! - [`motion`] — odometry: per-step inversion of the true increment into (v̂, ω̂, γ̂), the systematic
 //!   scale of v and ω, a time offset in whole steps, the α1…α6 of the velocity model by maximum

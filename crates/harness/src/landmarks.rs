@@ -5,77 +5,16 @@
 use std::collections::BTreeMap;
 
 use ekfslam_eval::{align, ate, labels};
-use serde::Serialize;
+pub use ekfslam_results::run::{
+    FrameScores, LabelReport, LandmarkRow, MapScoreReport, SuspectLabel,
+};
 
 /// The label check's robust-alignment floor (m): residuals below it are never left out of the fit.
 const LABEL_FLOOR_M: f64 = 0.05;
 
-/// One mapped landmark (a row of `landmarks.csv`; the first eight column names are the report crate's).
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct LandmarkRow {
-    pub id: u64,
-    pub true_x: Option<f64>,
-    pub true_y: Option<f64>,
-    pub est_x: f64,
-    pub est_y: f64,
-    pub cov_xx: f64,
-    pub cov_xy: f64,
-    pub cov_yy: f64,
-    /// Distance from the estimate to the surveyed position, as estimated (no alignment).
-    pub error_m: Option<f64>,
-    /// (m − m_true)ᵀ Σ⁻¹ (m − m_true), 2 dof; absent where Σ is not positive definite or there is no truth.
-    pub nees: Option<f64>,
-    /// Re-observations used to correct the state (the first sighting only initialises).
-    pub observations: usize,
-    /// Mean and median NIS of those re-observations, per observation (2 dof: 2 expected when consistent).
-    pub mean_nis_per_observation: Option<f64>,
-    pub median_nis_per_observation: Option<f64>,
-}
-
-/// The map and trajectory scored in any frame, and the label check.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct FrameScores {
-    /// Landmark RMSE after the least-squares SE(2) alignment of the map onto the survey (no scale), and the
-    /// rotation (degrees) and translation it needed.
-    pub landmark_rmse_aligned_m: Option<f64>,
-    pub landmark_alignment_rotation_deg: Option<f64>,
-    pub landmark_alignment_translation_m: Option<[f64; 2]>,
-    /// Absolute trajectory error (position RMSE), as estimated and after aligning the trajectory onto the truth.
-    pub ate_m: Option<f64>,
-    pub ate_aligned_m: Option<f64>,
-    pub ate_alignment_rotation_deg: Option<f64>,
-    pub label_check: Option<LabelReport>,
-}
-
-/// The label check's findings. `as_labelled` scores every landmark with a surveyed id; `suspects_set_aside` the
-/// same without the suspects.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct LabelReport {
-    pub suspects: Vec<SuspectLabel>,
-    pub as_labelled: MapScoreReport,
-    pub suspects_set_aside: MapScoreReport,
-    /// Landmarks the robust alignment left out of its fit (not necessarily suspects).
-    pub fit_outliers: Vec<u64>,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct SuspectLabel {
-    pub id: u64,
-    pub nearest_surveyed: u64,
-    pub d_nearest_m: f64,
-    pub d_labelled_m: f64,
-    pub message: String,
-}
-
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct MapScoreReport {
-    pub landmarks: usize,
-    pub absolute_rmse_m: f64,
-    pub aligned_rmse_m: Option<f64>,
-}
-
-impl From<&labels::MapScore> for MapScoreReport {
-    fn from(s: &labels::MapScore) -> Self {
+/// A map score as `summary.json` reports it.
+fn map_score_report(s: &labels::MapScore) -> MapScoreReport {
+    {
         MapScoreReport {
             landmarks: s.ids.len(),
             absolute_rmse_m: s.absolute_rmse,
@@ -117,8 +56,8 @@ pub fn frame_scores(
                     ),
                 })
                 .collect(),
-            as_labelled: (&c.as_labelled).into(),
-            suspects_set_aside: (&c.suspects_set_aside).into(),
+            as_labelled: map_score_report(&c.as_labelled),
+            suspects_set_aside: map_score_report(&c.suspects_set_aside),
             fit_outliers: c.fit_outliers,
         });
     FrameScores {

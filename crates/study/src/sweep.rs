@@ -10,7 +10,7 @@
 
 use std::path::PathBuf;
 
-use serde::Serialize;
+pub use ekfslam_results::sweep::{SweepRow, SweepSummary};
 
 use ekfslam_harness::destination::Outputs;
 use ekfslam_harness::filter::configured;
@@ -212,34 +212,6 @@ pub fn grid(params: &[Param]) -> Result<Vec<Point>, SweepError> {
     Ok(points)
 }
 
-/// A row of `sweep.csv` / an entry of `sweep.json`.
-#[derive(Clone, Debug, Serialize)]
-pub struct SweepRow {
-    pub point: usize,
-    pub dir: String,
-    /// The point's values (TOML values as JSON).
-    pub params: serde_json::Map<String, serde_json::Value>,
-    pub verdict: String,
-    pub anees_pose: Option<f64>,
-    pub anees_pose_median: Option<f64>,
-    pub position_rmse_m: Option<f64>,
-    pub heading_rmse_rad: Option<f64>,
-    pub anees_map_per_dof: Option<f64>,
-    pub mean_nis_per_dof: Option<f64>,
-}
-
-/// `sweep.json`.
-#[derive(Serialize)]
-pub struct SweepSummary {
-    pub scenario: String,
-    pub runs: usize,
-    pub confidence: f64,
-    pub base_seed: u64,
-    pub params: Vec<String>,
-    pub points: Vec<SweepRow>,
-    pub version: &'static str,
-}
-
 /// What `ekfslam sweep` produced.
 pub struct SweepOutcome {
     /// `None` for `--point K` (one study, no table).
@@ -328,7 +300,7 @@ pub fn run(req: &SweepRequest) -> Result<SweepOutcome, SweepFailed> {
         base_seed: first.seed,
         params: req.params.iter().map(|p| p.key.clone()).collect(),
         points: rows,
-        version: VERSION,
+        version: VERSION.to_string(),
     };
     let mut files = ResultFiles::create(&req.out)?;
     files.text("sweep.csv", &csv_text(&summary, &req.params))?;

@@ -110,7 +110,7 @@ pub fn run(
         totals: result.metrics.totals.clone(),
         dataset_notes: source.notes(),
         warnings: cfg.warnings.clone(),
-        version: VERSION,
+        version: VERSION.to_string(),
     };
     // A file recording is completed at `finish` (the recorder's thread sends its last columns, Rerun encodes
     // them and writes the footer, the file is synced): that wait belongs to the recording time. It runs on a
@@ -157,7 +157,7 @@ pub fn run(
         None => (None, None),
     };
     written?;
-    let timing = TimingReport::new(&run_timing, recording, started.elapsed());
+    let timing = summary::timing_report(&run_timing, recording, started.elapsed());
     let files = match files {
         Some(mut f) => {
             f.json("timing.json", &timing)?;

@@ -276,8 +276,9 @@ pub fn run(
         source: base_cfg.source_name().to_string(),
         controller: if simulated {
             "the truth (controller.follow = \"truth\"): the same controls for every filter"
+                .to_string()
         } else {
-            "none (a data set's recorded controls)"
+            "none (a data set's recorded controls)".to_string()
         },
         runs,
         confidence,
@@ -292,7 +293,7 @@ pub fn run(
                 statistics: s.statistics.clone(),
             })
             .collect(),
-        version: VERSION,
+        version: VERSION.to_string(),
     };
     let timing = CompareTiming {
         threads: pool.current_num_threads(),
@@ -304,7 +305,7 @@ pub fn run(
                 seconds_per_step: mean(f.extras.iter().filter_map(|e| e.seconds_per_step)),
             })
             .collect(),
-        version: VERSION,
+        version: VERSION.to_string(),
     };
 
     let rrd = match &sink {
@@ -357,7 +358,7 @@ fn row(f: &FilterRuns, s: &McSummary) -> CompareRow {
         pose_above_bounds_from_step: pose.and_then(|p| p.stays_above_from_step),
         map_nees_per_dof: s.anees_map_per_dof,
         nis_per_dof: s.mean_nis_per_dof,
-        verdict: s.verdict.name(),
+        verdict: s.verdict.name().to_string(),
         position_rmse_m: s.position_rmse_m,
         heading_rmse_rad: s.heading_rmse_rad,
         landmark_rmse_m: mean(errors).map(f64::sqrt),

@@ -96,7 +96,7 @@ impl Accumulation {
     /// Empty, for a study of `runs` runs of `steps` steps (the quantile mode is the whole study's, also in a
     /// shard).
     pub(crate) fn new(runs: usize, steps: u64, confidence: f64) -> Self {
-        let mode = QuantileMode::for_study(runs, steps);
+        let mode = steps::quantile_mode(runs, steps);
         let mut totals = StudyTotals::default();
         totals.association.setup = Some((mode, confidence));
         Self {
@@ -214,6 +214,6 @@ fn summarise(
         bumped_seeds: totals.bumped_seeds.clone(),
         association: totals.association.summary(&statistics, level),
         statistics,
-        version: VERSION,
+        version: VERSION.to_string(),
     }
 }

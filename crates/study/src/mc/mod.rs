@@ -110,7 +110,7 @@ pub fn run(
         seconds,
         runs_per_second: study.runs as f64 / seconds.max(1e-9),
         update_s_per_scan: acc.update_s_per_scan(),
-        version: VERSION,
+        version: VERSION.to_string(),
     };
     let (table, summary) = acc.finish(cfg, study);
 

@@ -282,7 +282,7 @@ pub fn run_shard(
         seconds,
         runs_per_second: range.len() as f64 / seconds.max(1e-9),
         update_s_per_scan: acc.update_s_per_scan(),
-        version: VERSION,
+        version: VERSION.to_string(),
     };
     let state = ShardState {
         format: STATE_FORMAT.to_string(),
@@ -554,7 +554,7 @@ pub fn merge(req: &MergeRequest) -> Result<McOutcome, ShardError> {
         seconds,
         runs_per_second: study.runs as f64 / seconds.max(1e-9),
         update_s_per_scan: acc.update_s_per_scan(),
-        version: VERSION,
+        version: VERSION.to_string(),
     };
     let (table, summary): (StepTable, McSummary) = acc.finish(&s, &mc_req);
     let rrd = match &sink {

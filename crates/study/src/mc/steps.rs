@@ -20,6 +20,7 @@
 use std::collections::HashMap;
 
 use ekfslam_ekf as ekf;
+pub use ekfslam_results::mc::{McStepRow, QuantileMode};
 use serde::{Deserialize, Serialize};
 use sketches_ddsketch::{Config as SketchConfig, DDSketch};
 
@@ -39,22 +40,14 @@ const SKETCH_MIN_VALUE: f64 = 1e-9;
 /// The spread columns: median, 5 % and 95 % quantiles.
 const QUANTILES: [f64; 3] = [0.5, 0.05, 0.95];
 
-/// How the spread across runs is computed, decided from the size of the study before it starts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum QuantileMode {
-    /// Every value is kept; nearest-rank quantiles.
-    Exact,
-    /// A DDSketch per step and statistic, relative accuracy [`SKETCH_RELATIVE_ACCURACY`].
-    Sketch,
-}
-
-impl QuantileMode {
-    pub fn for_study(runs: usize, steps: u64) -> Self {
+/// How a study of `runs` runs of `steps` steps computes its quantiles: exactly while it fits
+/// [`EXACT_QUANTILE_BUDGET`], else by sketch.
+pub fn quantile_mode(runs: usize, steps: u64) -> QuantileMode {
+    {
         if runs as u128 * steps as u128 * Statistic::ALL.len() as u128 <= EXACT_QUANTILE_BUDGET {
-            Self::Exact
+            QuantileMode::Exact
         } else {
-            Self::Sketch
+            QuantileMode::Sketch
         }
     }
 }
@@ -325,7 +318,7 @@ impl StepTable {
             .count()
     }
 
-    pub fn csv_rows(&self) -> Vec<CsvRow> {
+    pub fn csv_rows(&self) -> Vec<McStepRow> {
         (0..self.steps.len())
             .map(|i| {
                 let [p, q, m, n] = &self.stats[i];
@@ -338,7 +331,7 @@ impl StepTable {
                     spread(q, Statistic::PositionNees);
                 let (map_median, map_p05, map_p95) = spread(m, Statistic::MapNees);
                 let (nis_median, nis_p05, nis_p95) = spread(n, Statistic::Nis);
-                CsvRow {
+                McStepRow {
                     step: self.steps[i],
                     runs: self.runs[i],
                     pose_mean: p.mean,
@@ -395,46 +388,6 @@ impl StepStat {
     fn median_in_unit_of_mean(&self, st: Statistic) -> Option<f64> {
         self.quantiles_in_unit_of_mean(st)[0]
     }
-}
-
-/// One row of `mc_steps.csv`.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct CsvRow {
-    step: u64,
-    /// Runs alive at this step: fewer than the study's at the end, where runs ended earlier.
-    runs: usize,
-    pose_mean: Option<f64>,
-    pose_dof: usize,
-    pose_lo: Option<f64>,
-    pose_hi: Option<f64>,
-    pose_median: Option<f64>,
-    pose_p05: Option<f64>,
-    pose_p95: Option<f64>,
-    position_mean: Option<f64>,
-    position_dof: usize,
-    position_lo: Option<f64>,
-    position_hi: Option<f64>,
-    position_median: Option<f64>,
-    position_p05: Option<f64>,
-    position_p95: Option<f64>,
-    map_mean: Option<f64>,
-    map_dof: usize,
-    map_lo: Option<f64>,
-    map_hi: Option<f64>,
-    map_per_dof: Option<f64>,
-    map_median: Option<f64>,
-    map_p05: Option<f64>,
-    map_p95: Option<f64>,
-    nis_mean: Option<f64>,
-    nis_dof: usize,
-    nis_lo: Option<f64>,
-    nis_hi: Option<f64>,
-    nis_per_dof: Option<f64>,
-    nis_median: Option<f64>,
-    nis_p05: Option<f64>,
-    nis_p95: Option<f64>,
-    position_rmse_m: Option<f64>,
-    heading_rmse_rad: Option<f64>,
 }
 
 #[cfg(test)]
@@ -580,9 +533,9 @@ mod tests {
 
     #[test]
     fn the_mode_follows_the_budget() {
-        assert_eq!(QuantileMode::for_study(50, 1200), QuantileMode::Exact);
-        assert_eq!(QuantileMode::for_study(100_000, 200), QuantileMode::Sketch);
-        assert_eq!(QuantileMode::for_study(1 << 20, 1), QuantileMode::Exact);
-        assert_eq!(QuantileMode::for_study(1 << 20, 2), QuantileMode::Sketch);
+        assert_eq!(quantile_mode(50, 1200), QuantileMode::Exact);
+        assert_eq!(quantile_mode(100_000, 200), QuantileMode::Sketch);
+        assert_eq!(quantile_mode(1 << 20, 1), QuantileMode::Exact);
+        assert_eq!(quantile_mode(1 << 20, 2), QuantileMode::Sketch);
     }
 }

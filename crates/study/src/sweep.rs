@@ -16,6 +16,7 @@ use ekfslam_harness::destination::Outputs;
 use ekfslam_harness::filter::configured;
 use ekfslam_harness::output::{OutputError, ResultFiles};
 use ekfslam_harness::{VERSION, error_message};
+use ekfslam_results::files as name;
 use ekfslam_scenario::{Override, load_config};
 
 use crate::mc::{self, McError, Study};
@@ -303,8 +304,8 @@ pub fn run(req: &SweepRequest) -> Result<SweepOutcome, SweepFailed> {
         version: VERSION.to_string(),
     };
     let mut files = ResultFiles::create(&req.out)?;
-    files.text("sweep.csv", &csv_text(&summary, &req.params))?;
-    files.json("sweep.json", &summary)?;
+    files.text(name::SWEEP_CSV, &csv_text(&summary, &req.params))?;
+    files.json(name::SWEEP, &summary)?;
     Ok(SweepOutcome {
         summary: Some(summary),
         files: files.into_paths(),
@@ -322,12 +323,12 @@ fn row_of(req: &SweepRequest, p: &Point, scenario_toml: &str) -> Result<SweepRow
     let read = |name: &str| {
         std::fs::read_to_string(dir.join(name)).map_err(|e| missing(format!("{name}: {e}")))
     };
-    if read("scenario.toml")? != scenario_toml {
+    if read(name::SCENARIO)? != scenario_toml {
         return Err(missing(
             "its scenario.toml is not this point's scenario".into(),
         ));
     }
-    let s: serde_json::Value = serde_json::from_str(&read("mc_summary.json")?)
+    let s: serde_json::Value = serde_json::from_str(&read(name::MC_SUMMARY)?)
         .map_err(|e| missing(format!("mc_summary.json: {e}")))?;
     let (runs, confidence) = (req.study.runs, req.study.confidence);
     if s["runs"] != runs || s["confidence"].as_f64() != Some(confidence) {

@@ -10,6 +10,7 @@ use std::path::PathBuf;
 
 use ekfslam_ekf as ekf;
 use ekfslam_recorder as rec;
+use ekfslam_results::files as name;
 use ekfslam_scenario::RunConfig;
 
 use crate::VERSION;
@@ -160,7 +161,7 @@ pub fn run(
     let timing = summary::timing_report(&run_timing, recording, started.elapsed());
     let files = match files {
         Some(mut f) => {
-            f.json("timing.json", &timing)?;
+            f.json(name::TIMING, &timing)?;
             f.into_paths()
         }
         None => Vec::new(),
@@ -182,14 +183,17 @@ fn write_run_files(
     result: &RunResult,
     summary: &Summary,
 ) -> Result<(), OutputError> {
-    f.text("scenario.toml", &cfg.scenario_toml())?;
-    f.csv("steps.csv", &result.metrics.rows)?;
-    f.csv("landmarks.csv", &result.metrics.totals.landmark_report)?;
-    f.text("estimate.tum", &crate::tum::estimate(&result.metrics.rows))?;
+    f.text(name::SCENARIO, &cfg.scenario_toml())?;
+    f.csv(name::STEPS, &result.metrics.rows)?;
+    f.csv(name::LANDMARKS, &result.metrics.totals.landmark_report)?;
+    f.text(
+        name::ESTIMATE_TUM,
+        &crate::tum::estimate(&result.metrics.rows),
+    )?;
     if let Some(truth) = crate::tum::truth(&result.metrics.rows) {
-        f.text("truth.tum", &truth)?;
+        f.text(name::TRUTH_TUM, &truth)?;
     }
-    f.json("summary.json", summary)?;
+    f.json(name::SUMMARY, summary)?;
     Ok(())
 }
 

@@ -30,6 +30,7 @@ use ekfslam_harness::recorder::RecorderError;
 use ekfslam_harness::runner;
 use ekfslam_harness::source::open_source;
 use ekfslam_harness::{VERSION, progress};
+use ekfslam_results::files as name;
 use ekfslam_scenario::RunConfig;
 use rayon::prelude::*;
 
@@ -117,22 +118,12 @@ struct RunExtras {
     seconds_per_step: Option<f64>,
     /// The final map's landmark positions (for the recording).
     map: Vec<[f64; 2]>,
-    /// Run 0's final map with truth and covariance (empty for the other runs): [`landmarks_file`].
+    /// Run 0's final map with truth and covariance (empty for the other runs): `compare_landmarks_<filter>.csv`.
     landmarks: Vec<LandmarkRow>,
 }
 
 /// Runs per filter of a simulated scenario when `--runs` is not given.
 pub const DEFAULT_RUNS: usize = 50;
-
-/// A filter's per-step statistics over its runs, in `mc_steps.csv`'s columns (read by `ekfslam report`).
-pub fn steps_file(filter: &str) -> String {
-    format!("compare_steps_{filter}.csv")
-}
-
-/// A filter's final map in run 0 (seed `seeds[0]`), in `landmarks.csv`'s columns (empty when it mapped none).
-pub fn landmarks_file(filter: &str) -> String {
-    format!("compare_landmarks_{filter}.csv")
-}
 
 /// Runs the comparison of `filters` on `cfg`: a simulated robot is steered by its true pose (so every filter gets
 /// the same controls; said in the output), a data set is replayed once per filter.
@@ -314,14 +305,14 @@ pub fn run(
     };
     let files = match files {
         Some(mut out) => {
-            out.text("scenario.toml", &base_cfg.scenario_toml())?;
-            out.json("compare.json", &summary)?;
-            out.csv("compare.csv", &summary.rows)?;
-            out.json("compare_timing.json", &timing)?;
+            out.text(name::SCENARIO, &base_cfg.scenario_toml())?;
+            out.json(name::COMPARE, &summary)?;
+            out.csv(name::COMPARE_CSV, &summary.rows)?;
+            out.json(name::COMPARE_TIMING, &timing)?;
             for (f, (table, _)) in filters.iter().zip(&judged) {
-                out.csv(&steps_file(&f.name), &table.csv_rows())?;
+                out.csv(&name::compare_steps(&f.name), &table.csv_rows())?;
                 let run0 = f.extras.first().map_or(&[][..], |e| &e.landmarks[..]);
-                out.csv(&landmarks_file(&f.name), run0)?;
+                out.csv(&name::compare_landmarks(&f.name), run0)?;
             }
             out.into_paths()
         }

@@ -55,6 +55,7 @@ use ekfslam_harness::destination::Outputs;
 use ekfslam_harness::filter::FilterFactory;
 use ekfslam_harness::output::ResultFiles;
 use ekfslam_harness::source::open_source;
+use ekfslam_results::files as name;
 use ekfslam_scenario::RunConfig;
 
 use record::record;
@@ -89,7 +90,7 @@ pub fn run(
     )?;
     let mut runs_file = files
         .as_ref()
-        .map(|f| f.csv_stream("mc_runs.csv"))
+        .map(|f| f.csv_stream(name::MC_RUNS))
         .transpose()?;
     let started = Instant::now();
     let mut faint = Vec::new();
@@ -142,9 +143,9 @@ fn write_study_files(
     summary: &McSummary,
     timing: &McTiming,
 ) -> Result<(), McError> {
-    f.text("scenario.toml", scenario_toml)?;
-    f.csv("mc_steps.csv", &table.csv_rows())?;
-    f.json("mc_summary.json", summary)?;
-    f.json("mc_timing.json", timing)?;
+    f.text(name::SCENARIO, scenario_toml)?;
+    f.csv(name::MC_STEPS, &table.csv_rows())?;
+    f.json(name::MC_SUMMARY, summary)?;
+    f.json(name::MC_TIMING, timing)?;
     Ok(())
 }

@@ -27,6 +27,7 @@ use ekfslam_harness::filter::{FilterFactory, configured};
 use ekfslam_harness::output;
 use ekfslam_harness::recorder as rec;
 use ekfslam_harness::source::open_source;
+use ekfslam_results::files as name;
 use ekfslam_scenario::{ConfigError, RunConfig, load_config};
 
 use super::accumulation::Accumulation;
@@ -42,7 +43,7 @@ pub const STATE_FILE: &str = "mc_state.cbor";
 /// Its format: bumped whenever what it holds changes meaning.
 pub const STATE_FORMAT_VERSION: u32 = 1;
 const STATE_FORMAT: &str = "ekfslam-mc-shard";
-const RUNS_FILE: &str = "mc_runs.csv";
+const RUNS_FILE: &str = name::MC_RUNS;
 
 /// `--shard I/N`: the I-th (from 0) of N slices of a study's runs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -310,8 +311,8 @@ pub fn run_shard(
         message: e.to_string(),
     })?;
     files.finished(runs_file.finish()?);
-    files.text("scenario.toml", &s.scenario_toml())?;
-    files.json("mc_timing.json", &timing)?;
+    files.text(name::SCENARIO, &s.scenario_toml())?;
+    files.json(name::MC_TIMING, &timing)?;
     // Last, so that its presence means the shard is complete; on failure the shard's other files go too.
     let state_path = out.join(STATE_FILE);
     if let Err(e) = output::check_target(&state_path, &[])
@@ -493,7 +494,7 @@ pub fn merge(req: &MergeRequest) -> Result<McOutcome, ShardError> {
     let runs_text = merged_runs_file(&shards)?;
     let (first_dir, first) = &shards[0];
     let study = first.study.clone();
-    let scenario = first_dir.join("scenario.toml");
+    let scenario = first_dir.join(name::SCENARIO);
     let s = load_config(&scenario, &[])?;
     if (s.name.as_str(), s.seed, s.steps) != (study.scenario.as_str(), study.base_seed, study.steps)
     {

@@ -167,14 +167,21 @@ fn dataset2_robot1_calibrates_replays_with_a_per_landmark_report_and_no_suspect_
         "{stdout}"
     );
     let c = json(&cal.join("calibration.json"));
+    let log = robot1_log();
+    // The floor, computed a second way here from the raw files (each sighting projected with the Vicon pose nearest
+    // in time, a landmark's median against its survey, RMS over landmarks). Calibrate matches poses through the
+    // replay instead; on this log the two agree exactly, and 5 % leaves room for the matchings to differ.
     let floor = c["floor"]["rmse_median_m"].as_f64().unwrap();
+    let second = sensor_floor_by_nearest_pose(&log);
     assert!(
-        (0.04..0.07).contains(&floor),
-        "the README's floor is 0.054 m: {floor}"
+        (floor - second).abs() <= 0.05 * second,
+        "calibrate's floor {floor} m against {second} m computed here"
     );
     let out = dir.path().join("run");
     let s = run_to(dir.path(), &r1, &out);
-    assert_eq!(s["landmarks_mapped"], 15);
+    // Every landmark robot 1 ever sights (counted in its measurement file) is mapped.
+    let sighted = sighted_landmarks(&log);
+    assert_eq!(s["landmarks_mapped"], sighted.len() as u64);
     assert_eq!(suspects(&s), Vec::<u64>::new(), "{}", s["label_check"]);
     // Measured: 0.076 m aligned (the bar: 2× the floor, 0.108 m) and 0.354 m absolute (bar: below a public
     // peer's 0.580 m); a regression above either bar fails here.
@@ -182,17 +189,24 @@ fn dataset2_robot1_calibrates_replays_with_a_per_landmark_report_and_no_suspect_
     assert!(aligned <= 0.108, "aligned landmark RMSE {aligned}");
     let absolute = s["landmark_rmse_m"].as_f64().unwrap();
     assert!(absolute < 0.580, "absolute landmark RMSE {absolute}");
-    // The fitted lag is applied: the scenario's odometry lags its rows by what calibrate found.
+    // Golden: calibrate's own fitted lag on this log (8 rows, 0.16 s); a change here is a change of the estimator
+    // or of the reader, to be looked at. It is applied: the scenario's odometry lags its rows by it.
     assert_eq!(c["odometry"]["time_offset_steps"], 8);
     assert_eq!(c["odometry"]["delay_applied"], true);
     assert!(
         stdout.contains("odometry_delay_steps = 8"),
         "calibrate prints the lag for the [dataset] section: {stdout}"
     );
+    // The note reports what the dropout rule finds in the ground-truth file.
+    let dropouts =
+        ekfslam_harness::datasets::utias::heading_dropouts(log.groundtruth.as_ref().unwrap()).len();
+    assert!(dropouts > 0, "robot 1's Vicon heading has dropouts");
     let notes = s["dataset_notes"].to_string();
     assert!(
-        notes.contains("27 ground-truth samples left out as motion-capture dropouts"),
-        "robot 1's Vicon heading drops out for 27 samples: {notes}"
+        notes.contains(&format!(
+            "{dropouts} ground-truth samples left out as motion-capture dropouts"
+        )),
+        "{dropouts} dropouts by the rule: {notes}"
     );
     let mut csv = csv::Reader::from_path(out.join("landmarks.csv")).unwrap();
     let headers: Vec<String> = csv.headers().unwrap().iter().map(String::from).collect();
@@ -206,5 +220,75 @@ fn dataset2_robot1_calibrates_replays_with_a_per_landmark_report_and_no_suspect_
         headers.iter().any(|h| h == "nees")
             && headers.iter().any(|h| h == "mean_nis_per_observation")
     );
-    assert_eq!(csv.records().count(), 15);
+    assert_eq!(csv.records().count(), sighted.len());
+}
+
+/// Robot 1 of Dataset 2, as shipped in `scenarios/data`.
+fn robot1_log() -> ekfslam_harness::datasets::utias::Log {
+    ekfslam_harness::datasets::utias::read(&root().join("scenarios/data/utias-mrclam2"), 1).unwrap()
+}
+
+/// The landmark subjects a robot's measurements name (barcodes of the robots themselves left out).
+fn sighted_landmarks(
+    log: &ekfslam_harness::datasets::utias::Log,
+) -> std::collections::BTreeSet<u32> {
+    let landmark_of = |barcode: u32| {
+        let subject = log.barcodes.iter().find(|b| b.barcode == barcode)?.subject;
+        log.landmarks
+            .iter()
+            .any(|l| l.subject == subject)
+            .then_some(subject)
+    };
+    log.measurements
+        .iter()
+        .filter_map(|m| landmark_of(m.barcode))
+        .collect()
+}
+
+/// The sensor floor from the raw files: each sighting projected with the ground-truth pose nearest in time, each
+/// landmark's per-axis median against its survey, RMS over the landmarks.
+fn sensor_floor_by_nearest_pose(log: &ekfslam_harness::datasets::utias::Log) -> f64 {
+    let truth = log.groundtruth.as_ref().unwrap();
+    let mut points: std::collections::BTreeMap<u32, (Vec<f64>, Vec<f64>)> = Default::default();
+    for m in &log.measurements {
+        let Some(b) = log.barcodes.iter().find(|b| b.barcode == m.barcode) else {
+            continue;
+        };
+        if !log.landmarks.iter().any(|l| l.subject == b.subject) {
+            continue;
+        }
+        let i = truth
+            .partition_point(|p| p.time < m.time)
+            .min(truth.len() - 1);
+        let p = if i > 0 && (m.time - truth[i - 1].time) < (truth[i].time - m.time) {
+            truth[i - 1]
+        } else {
+            truth[i]
+        };
+        let a = p.theta + m.bearing;
+        let e = points.entry(b.subject).or_default();
+        e.0.push(p.x + m.range * a.cos());
+        e.1.push(p.y + m.range * a.sin());
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        let n = v.len();
+        if n % 2 == 1 {
+            v[n / 2]
+        } else {
+            0.5 * (v[n / 2 - 1] + v[n / 2])
+        }
+    };
+    let errors: Vec<f64> = points
+        .iter_mut()
+        .map(|(subject, (xs, ys))| {
+            let l = log
+                .landmarks
+                .iter()
+                .find(|l| l.subject == *subject)
+                .unwrap();
+            (median(xs) - l.x).hypot(median(ys) - l.y)
+        })
+        .collect();
+    (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt()
 }

@@ -95,54 +95,16 @@ pub fn full() -> bool {
     std::env::var("EKFSLAM_FULL_TESTS").is_ok_and(|v| v != "0" && !v.is_empty())
 }
 
-/// The linear-Gaussian SLAM case where the EKF is exact: heading known and fixed (zero prior, no angular noise,
-/// straight motion), Cartesian relative-position sensor, only speed noise. `extra` is appended to `[filter]`.
+/// The built-in linear-Gaussian case (the EKF is exact there) with `steps` steps; `extra_filter` is appended to its
+/// `[filter]` section, the file's last.
 pub fn linear_gaussian(steps: u64, extra_filter: &str) -> String {
+    let text = std::fs::read_to_string(root().join("scenarios/linear_gaussian.toml")).unwrap();
+    assert!(
+        text.trim_end().ends_with("covariance = \"joseph\""),
+        "[filter] is the file's last section"
+    );
     format!(
-        r#"
-name = "linear_gaussian"
-description = "heading known and fixed, Cartesian sensor: the EKF is exact"
-seed = 3
-dt = 0.1
-steps = {steps}
-
-[world]
-arena_min = [-12.0, -6.0]
-arena_max = [16.0, 6.0]
-
-[world.landmarks]
-layout = "grid"
-min = [-10.0, -4.0]
-max = [10.0, 4.0]
-nx = 6
-ny = 3
-
-[robot]
-radius = 0.2
-initial_pose = [-9.0, 0.0, 0.0]
-initial_sigma = [0.3, 0.3, 0.0]   # position uncertain, heading known exactly
-alphas = [0.04, 0.0, 0.0, 0.0, 0.0, 0.0]
-
-[sensor]
-kind = "cartesian"
-min_range = 0.0
-max_range = 6.0
-fov_deg = 360.0
-sigma_xy = 0.1
-p_detect = 1.0
-clutter_rate = 0.0
-
-[plan]
-kind = "schedule"
-segments = [{{ v = 0.8, omega_deg = 0.0, duration = 1000.0 }}]
-
-[controller]
-follow = "truth"
-v_max = 1.0
-
-[filter]
-covariance = "joseph"
-{extra_filter}
-"#
+        "{}\n{extra_filter}\n",
+        text.replace("\nsteps = 250\n", &format!("\nsteps = {steps}\n"))
     )
 }

@@ -21,6 +21,10 @@ pub const SCENARIOS: &[(&str, &str)] = &[
         "huang_circle",
         include_str!("../../../scenarios/huang_circle.toml"),
     ),
+    (
+        "linear_gaussian",
+        include_str!("../../../scenarios/linear_gaussian.toml"),
+    ),
 ];
 
 /// The data files built-ins refer to, by their path relative to the built-ins' folder.

@@ -172,7 +172,7 @@ fn a_scenario_that_lists_its_landmarks_gives_their_truth() {
     let html = read(&dir.join(REPORT_HTML));
     assert!(html.contains("<th>true x [m]</th>"));
     assert!(html.contains(
-        "<tr><td>4</td><td>1.011</td><td>0.9902</td><td>1</td><td>1</td><td>0.01486</td></tr>"
+        "<tr><td>4</td><td>1.013</td><td>0.9923</td><td>1</td><td>1</td><td>0.01516</td></tr>"
     ));
 }
 
@@ -210,7 +210,7 @@ fn mc_consistency_figure_has_the_bold_mean_between_its_bounds_and_lists_the_miss
     assert!(html.contains("It would need the columns pose_median, pose_p05, pose_p95;"));
     // The verdict, its rule and the per-statistic table.
     assert!(html.contains("<p class=\"verdict\">"));
-    assert!(html.contains("Rule: consistent when"));
+    assert!(html.contains("Rule: each run"));
     assert!(html.contains("<td>map_nees</td>"));
 }
 

@@ -5,19 +5,30 @@
 use std::fmt::Write;
 use std::path::Path;
 
+use ekfslam_results::compare::{CompareRow, CompareSummary, CompareTiming};
+use ekfslam_results::files;
+use ekfslam_results::mc::McStepRow;
+use ekfslam_results::run::LandmarkRow;
 use plotters::style::RGBColor;
-use serde_json::Value;
 
 use crate::error::{Problem, ReportError};
-use crate::html::{escape, format_number, format_value};
-use crate::input::{Json, ScenarioFile, Table};
-use crate::keys::{self, compare as k, mc_steps as col};
+use crate::html::{escape, format_number, scalar_rows};
+use crate::input::{field_name, read_json, read_json_optional, read_rows, read_rows_unless_empty};
+use crate::keys::{COMPARE_COLUMNS, COMPARE_SUMMARY};
 use crate::map::{Landmark, MapPlot};
-use crate::mc::{fewer_runs, per_dof_scale};
+use crate::mc::{
+    HEADING_RMSE, POSITION_RMSE, STATISTICS, StatisticColumns, fewer_runs, per_dof_scale, runs_of,
+    steps_of,
+};
 use crate::plot::{
     Figure, Line, Panel, Panels, bound_lines, joined, quantile, render, segments, x_range,
 };
-use crate::run::{add_listed_truth, landmarks_from_csv};
+use crate::run::{add_listed_truth, landmarks_from_rows};
+use crate::scenario::ScenarioFile;
+
+/// The keys of `compare.json` that its errors name.
+pub const ROWS: &str = field_name!(CompareSummary, rows);
+pub const FILTER: &str = field_name!(CompareRow, filter);
 
 /// Colours of the compared filters, by their position in the comparison (cycled beyond eight): Tableau 10
 /// without red, which is the bounds' colour in every report, and grey.
@@ -38,19 +49,24 @@ pub fn filter_color(index: usize) -> RGBColor {
 
 /// One compared filter's files.
 pub struct FilterData {
-    pub name: String,
     /// Its row of `compare.json`'s `rows`.
-    pub row: serde_json::Map<String, Value>,
-    pub steps: Table,
+    pub row: CompareRow,
+    pub steps: Vec<McStepRow>,
     /// Run 0's final map (empty when the filter mapped no landmark).
     pub landmarks: Vec<Landmark>,
 }
 
+impl FilterData {
+    pub fn name(&self) -> &str {
+        &self.row.filter
+    }
+}
+
 pub struct CompareData {
-    pub summary: Json,
+    pub summary: CompareSummary,
     pub filters: Vec<FilterData>,
     pub scenario: ScenarioFile,
-    pub timing: Option<Json>,
+    pub timing: Option<CompareTiming>,
     /// Runs per filter.
     pub runs: f64,
 }
@@ -65,144 +81,92 @@ fn is_file_safe(name: &str) -> bool {
 
 impl CompareData {
     pub fn read(dir: &Path) -> Result<Self, ReportError> {
-        let summary = Json::read(&dir.join(keys::COMPARE))?;
-        summary.required_str(k::SCENARIO)?;
-        let runs = summary.required_f64(k::RUNS)?;
-        let rows = summary
-            .array(k::ROWS)?
-            .ok_or_else(|| summary.error(k::ROWS, Problem::Missing))?;
-        if rows.is_empty() {
-            return Err(summary.error(
-                k::ROWS,
-                Problem::WrongType {
-                    expected: "one row per compared filter",
-                    found: "[]".into(),
-                },
+        let path = dir.join(files::COMPARE);
+        let summary: CompareSummary = read_json(&path)?;
+        let error = |key: String, expected: &'static str, found: String| ReportError::Key {
+            path: path.clone(),
+            key,
+            problem: Problem::WrongType { expected, found },
+        };
+        if summary.rows.is_empty() {
+            return Err(error(
+                ROWS.into(),
+                "one row per compared filter",
+                "[]".into(),
             ));
         }
-        let scenario = ScenarioFile::read(&dir.join(keys::SCENARIO))?;
+        let scenario = ScenarioFile::read(&dir.join(files::SCENARIO))?;
         let listed = scenario
             .world
             .as_ref()
             .map(|w| w.landmarks.clone())
             .unwrap_or_default();
-        let mut filters = Vec::new();
-        for (i, row) in rows.iter().enumerate() {
-            let at = |key: &str| format!("{}[{i}]{key}", k::ROWS);
-            let row = row.as_object().ok_or_else(|| {
-                summary.error(
-                    &at(""),
-                    Problem::WrongType {
-                        expected: "an object",
-                        found: row.to_string(),
-                    },
-                )
-            })?;
-            let name = match row.get(k::FILTER) {
-                Some(Value::String(s)) if is_file_safe(s) => s.clone(),
-                other => {
-                    return Err(summary.error(
-                        &at(&format!(".{}", k::FILTER)),
-                        match other {
-                            None | Some(Value::Null) => Problem::Missing,
-                            Some(v) => Problem::WrongType {
-                                expected: "a filter name (letters, digits, `_`, `-`)",
-                                found: v.to_string(),
-                            },
-                        },
-                    ));
-                }
-            };
-            if filters.iter().any(|f: &FilterData| f.name == name) {
-                return Err(summary.error(
-                    &at(&format!(".{}", k::FILTER)),
-                    Problem::WrongType {
-                        expected: "each filter once",
-                        found: format!("{name} again"),
-                    },
-                ));
+        let mut filters: Vec<FilterData> = Vec::new();
+        for (i, row) in summary.rows.iter().enumerate() {
+            let name = &row.filter;
+            let at = || format!("{ROWS}[{i}].{FILTER}");
+            if !is_file_safe(name) {
+                let expected = "a filter name (letters, digits, `_`, `-`)";
+                return Err(error(at(), expected, format!("{name:?}")));
             }
-            let steps = Table::read(&dir.join(keys::compare_steps(&name)))?;
-            for c in [col::STEP, col::RUNS] {
-                steps.required(c)?;
+            if filters.iter().any(|f| f.name() == name) {
+                return Err(error(at(), "each filter once", format!("{name} again")));
             }
-            let mut landmarks =
-                match Table::read_unless_empty(&dir.join(keys::compare_landmarks(&name)))? {
-                    Some(t) => landmarks_from_csv(&t)?,
-                    None => Vec::new(),
-                };
+            let steps = read_rows(&dir.join(files::compare_steps(name)))?;
+            let landmarks: Vec<LandmarkRow> =
+                read_rows_unless_empty(&dir.join(files::compare_landmarks(name)))?;
+            let mut landmarks = landmarks_from_rows(&landmarks);
             add_listed_truth(&mut landmarks, &listed);
             filters.push(FilterData {
-                name,
                 row: row.clone(),
                 steps,
                 landmarks,
             });
         }
-        let timing = Json::read_optional(&dir.join(keys::COMPARE_TIMING))?;
+        let timing = read_json_optional(&dir.join(files::COMPARE_TIMING))?;
         Ok(Self {
+            runs: summary.runs as f64,
             summary,
             filters,
             scenario,
             timing,
-            runs,
         })
     }
 
     /// The compute time per step of `filter`, from `compare_timing.json`.
-    fn seconds_per_step(&self, filter: &str) -> Result<Option<f64>, ReportError> {
-        use keys::compare_timing as t;
-        let Some(timing) = &self.timing else {
-            return Ok(None);
-        };
-        let Some(list) = timing.array(t::FILTERS)? else {
-            return Ok(None);
-        };
-        for (i, f) in list.iter().enumerate() {
-            if f.get(t::FILTER).and_then(Value::as_str) == Some(filter) {
-                return match f.get(t::SECONDS_PER_STEP) {
-                    None | Some(Value::Null) => Ok(None),
-                    Some(v) => crate::input::number(v).map(Some).map_err(|p| {
-                        timing.error(&format!("{}[{i}].{}", t::FILTERS, t::SECONDS_PER_STEP), p)
-                    }),
-                };
-            }
-        }
-        Ok(None)
+    fn seconds_per_step(&self, filter: &str) -> Option<f64> {
+        let timing = self.timing.as_ref()?;
+        timing
+            .filters
+            .iter()
+            .find(|f| f.filter == filter)?
+            .seconds_per_step
     }
 }
 
 /// The comparison table (one row per filter, in the order compared) and the bounds it is judged against.
-pub fn table(data: &CompareData) -> Result<String, ReportError> {
+pub fn table(data: &CompareData) -> String {
     let s = &data.summary;
     let mut o = String::new();
     if let Some(first) = data.filters.first() {
-        let b = |key: &str| {
-            first
-                .row
-                .get(key)
-                .and_then(Value::as_f64)
-                .map(format_number)
+        let of = if data.runs == 1.0 {
+            "of a single run's pose NEES".to_string()
+        } else {
+            format!("of the {}-run average pose NEES", format_number(data.runs))
         };
-        if let (Some(a), Some(c)) = (b(k::POSE_BOUNDS_LO), b(k::POSE_BOUNDS_HI)) {
-            let of = if data.runs == 1.0 {
-                "of a single run's pose NEES".to_string()
-            } else {
-                format!("of the {}-run average pose NEES", format_number(data.runs))
-            };
-            let _ = writeln!(
-                o,
-                "<p>Bounds {of} (3 dof{}): [{a}, {c}]. Every filter ran on the same seeds; controls from \
-                 {}.</p>",
-                s.f64(k::CONFIDENCE)?
-                    .map_or_else(String::new, |c| format!(", {} %", format_number(100.0 * c))),
-                escape(s.str(k::CONTROLLER)?.unwrap_or("(not said in the file)"))
-            );
-        }
+        let _ = writeln!(
+            o,
+            "<p>Bounds {of} (3 dof, {} %): [{}, {}]. Every filter ran on the same seeds; controls from \
+             {}.</p>",
+            format_number(100.0 * s.confidence),
+            format_number(first.row.pose_bounds_lo),
+            format_number(first.row.pose_bounds_hi),
+            escape(&s.controller)
+        );
     }
     o.push_str("<div class=\"wide\"><table class=\"compare\">\n<tr><th>filter</th>");
-    for (_, label, _) in k::ROW_COLUMNS {
-        let _ = write!(o, "<th>{}</th>", escape(label));
+    for c in COMPARE_COLUMNS {
+        let _ = write!(o, "<th>{}</th>", escape(c.label));
     }
     o.push_str("<th>µs per step</th></tr>\n");
     for (i, f) in data.filters.iter().enumerate() {
@@ -210,28 +174,14 @@ pub fn table(data: &CompareData) -> Result<String, ReportError> {
         let _ = write!(
             o,
             "<tr><td><span style=\"color:#{r:02X}{g:02X}{b:02X}\">■</span> {}</td>",
-            escape(&f.name)
+            escape(f.name())
         );
-        for &(key, _, show) in k::ROW_COLUMNS {
-            let cell = match f.row.get(key) {
-                None | Some(Value::Null) => "—".to_string(),
-                Some(v) => match show {
-                    k::Show::Text => format_value(v),
-                    k::Show::Number | k::Show::Percent => {
-                        let x = crate::input::number(v)
-                            .map_err(|p| s.error(&format!("{}[{i}].{key}", k::ROWS), p))?;
-                        if show == k::Show::Percent {
-                            format!("{} %", format_number((x * 1000.0).round() / 10.0))
-                        } else {
-                            format_number(x)
-                        }
-                    }
-                },
-            };
+        for c in COMPARE_COLUMNS {
+            let cell = (c.value)(&f.row).cell(c.percent);
             let _ = write!(o, "<td>{}</td>", escape(&cell));
         }
         let time = data
-            .seconds_per_step(&f.name)?
+            .seconds_per_step(f.name())
             .map_or_else(|| "—".to_string(), |t| format_number(t * 1e6));
         let _ = writeln!(o, "<td>{}</td></tr>", escape(&time));
     }
@@ -244,14 +194,14 @@ pub fn table(data: &CompareData) -> Result<String, ReportError> {
          after the least-squares SE(2) alignment onto the truth, and that alignment's rotation; time per step: compute time (runs share \
          the cores, so compare filters measured at one thread count).</p>\n",
     );
-    Ok(o)
+    o
 }
 
 /// One statistic of every filter on one panel, against the bounds (those of the first filter: every filter sees
 /// the same sightings, so the dof and the bounds are the same; a difference is noted).
 fn statistic_panel(
     data: &CompareData,
-    s: &col::Statistic,
+    s: &StatisticColumns,
     step: &[f64],
     shade: &Option<(String, Vec<(f64, f64)>)>,
     pct: &str,
@@ -261,13 +211,9 @@ fn statistic_panel(
     let mut bounds = None;
     for f in &data.filters {
         let t = &f.steps;
-        let opt = |c: &str| -> Result<Vec<Option<f64>>, ReportError> {
-            Ok(t.column(c)?.unwrap_or_else(|| vec![None; t.len()]))
-        };
-        let runs = t.required(col::RUNS)?;
-        let scale = per_dof_scale(s.per_dof, &opt(s.dof)?, &runs);
-        let mean = scale(opt(s.mean)?);
-        let (lo, hi) = (scale(opt(s.lo)?), scale(opt(s.hi)?));
+        let scale = per_dof_scale(s.per_dof(), &s.dof.of(t), &runs_of(t));
+        let mean = scale(s.mean.of(t));
+        let (lo, hi) = (scale(s.lo.of(t)), scale(s.hi.of(t)));
         match &bounds {
             None => bounds = Some((lo, hi)),
             Some((lo0, hi0)) => {
@@ -283,7 +229,10 @@ fn statistic_panel(
                     notes.push(format!(
                         "The {} bounds of {} differ from those of {} (different dof or runs per step); the \
                          figure draws those of {}.",
-                        s.title, f.name, data.filters[0].name, data.filters[0].name
+                        s.title(),
+                        f.name(),
+                        data.filters[0].name(),
+                        data.filters[0].name()
                     ));
                 }
             }
@@ -293,7 +242,7 @@ fn statistic_panel(
     if !series.iter().flatten().any(Option::is_some) {
         notes.push(format!(
             "No {} in the filters' steps files: that panel is left out.",
-            s.title
+            s.title()
         ));
         return Ok(None);
     }
@@ -321,7 +270,7 @@ fn statistic_panel(
             .max(1e-9);
         (0.0, top)
     };
-    let draw = if s.sparse { joined } else { segments };
+    let draw = if s.sparse() { joined } else { segments };
     let mut lines = Vec::from(bound_lines(
         format!("{pct} bounds"),
         draw(step, &lo, range),
@@ -329,7 +278,7 @@ fn statistic_panel(
     ));
     for (i, (f, mean)) in data.filters.iter().zip(&series).enumerate() {
         lines.push(Line {
-            label: f.name.clone(),
+            label: f.name().to_string(),
             segments: draw(step, mean, range),
             color: filter_color(i),
             width: 2,
@@ -338,11 +287,11 @@ fn statistic_panel(
     }
     Ok(Some(Panel {
         title: if data.runs == 1.0 {
-            format!("{}, one run", s.title)
+            format!("{}, one run", s.title())
         } else {
-            format!("{}, mean over {} runs", s.title, format_number(data.runs))
+            format!("{}, mean over {} runs", s.title(), format_number(data.runs))
         },
-        y_label: if s.per_dof {
+        y_label: if s.per_dof() {
             "per dof".into()
         } else {
             "NEES".into()
@@ -358,10 +307,9 @@ fn statistic_panel(
 /// Figures of a comparison, in report order, and notes on what could not be drawn.
 pub fn figures(data: &CompareData) -> Result<(Vec<Figure>, Vec<String>), ReportError> {
     let first = &data.filters[0];
-    let step = first.steps.required(col::STEP)?;
-    let runs = first.steps.required(col::RUNS)?;
-    let confidence = data.summary.f64(k::CONFIDENCE)?;
-    let pct = confidence.map_or_else(|| "χ²".to_string(), |c| format!("χ² {:.0} %", c * 100.0));
+    let step = steps_of(&first.steps);
+    let runs = runs_of(&first.steps);
+    let pct = format!("χ² {:.0} %", data.summary.confidence * 100.0);
     let shaded = fewer_runs(&step, &runs, data.runs);
     let shade = (!shaded.is_empty()).then(|| {
         (
@@ -372,19 +320,19 @@ pub fn figures(data: &CompareData) -> Result<(Vec<Figure>, Vec<String>), ReportE
     let mut notes = Vec::new();
     let mut figs = Vec::new();
     for f in &data.filters[1..] {
-        if f.steps.required(col::STEP)? != step {
+        if steps_of(&f.steps) != step {
             notes.push(format!(
                 "{} has other steps than {}; each is drawn at its own steps, on {}'s axis.",
-                keys::compare_steps(&f.name),
-                keys::compare_steps(&first.name),
-                first.name
+                files::compare_steps(f.name()),
+                files::compare_steps(first.name()),
+                first.name()
             ));
         }
     }
     let x = x_range(&step);
     let clip = "Values beyond the axis are clipped to it.";
 
-    let [pose, rest @ ..] = &col::STATISTICS;
+    let [pose, rest @ ..] = &STATISTICS;
     if let Some(panel) = statistic_panel(data, pose, &step, &shade, &pct, &mut notes)? {
         let log = panel.log_y;
         figs.push(render(
@@ -438,7 +386,7 @@ pub fn figures(data: &CompareData) -> Result<(Vec<Figure>, Vec<String>), ReportE
     let mut panels = Vec::new();
     for (c, title, unit) in [
         (
-            col::POSITION_RMSE,
+            POSITION_RMSE,
             if one_run {
                 "position error"
             } else {
@@ -447,7 +395,7 @@ pub fn figures(data: &CompareData) -> Result<(Vec<Figure>, Vec<String>), ReportE
             "m",
         ),
         (
-            col::HEADING_RMSE,
+            HEADING_RMSE,
             if one_run {
                 "heading error (absolute)"
             } else {
@@ -456,17 +404,11 @@ pub fn figures(data: &CompareData) -> Result<(Vec<Figure>, Vec<String>), ReportE
             "rad",
         ),
     ] {
-        let mut series = Vec::new();
-        for f in &data.filters {
-            series.push(
-                f.steps
-                    .column(c)?
-                    .unwrap_or_else(|| vec![None; f.steps.len()]),
-            );
-        }
+        let series: Vec<Vec<Option<f64>>> = data.filters.iter().map(|f| c.of(&f.steps)).collect();
         if !series.iter().flatten().any(Option::is_some) {
             notes.push(format!(
-                "No {c} in the filters' steps files (no true trajectory)."
+                "No {} in the filters' steps files (no true trajectory).",
+                c.name
             ));
             continue;
         }
@@ -485,7 +427,7 @@ pub fn figures(data: &CompareData) -> Result<(Vec<Figure>, Vec<String>), ReportE
                 .zip(&series)
                 .enumerate()
                 .map(|(i, (f, v))| Line {
-                    label: f.name.clone(),
+                    label: f.name().to_string(),
                     segments: segments(&step, v, (0.0, top)),
                     color: filter_color(i),
                     width: 2,
@@ -515,29 +457,25 @@ pub fn figures(data: &CompareData) -> Result<(Vec<Figure>, Vec<String>), ReportE
         )?);
     }
 
-    let seed = data
-        .summary
-        .array(k::SEEDS)?
-        .and_then(|s| s.first())
-        .map(format_value);
+    let seed = data.summary.seeds.first();
     for f in &data.filters {
         let estimated = f.landmarks.iter().filter(|l| l.estimate.is_some()).count();
         let truths = f.landmarks.iter().filter(|l| l.truth.is_some()).count();
         let map = MapPlot {
-            title: format!("map: {}", f.name),
+            title: format!("map: {}", f.name()),
             paths: Vec::new(),
             landmarks: f.landmarks.clone(),
             landmarks_as_context: false,
             world: data.scenario.world.clone(),
         };
         figs.push(render(
-            format!("map_{}", f.name),
-            format!("Map of {}", f.name),
+            format!("map_{}", f.name()),
+            format!("Map of {}", f.name()),
             format!(
                 "{}: {estimated} estimated landmarks (dots, labelled by id) with their 95 % ellipses, {truths} true \
                  positions (crosses), from {}{}.",
-                f.name,
-                keys::compare_landmarks(&f.name),
+                f.name(),
+                files::compare_landmarks(f.name()),
                 match (&seed, one_run) {
                     (_, true) => String::new(),
                     (Some(seed), false) => format!(": the final map of run 0 (seed {seed})"),
@@ -551,36 +489,23 @@ pub fn figures(data: &CompareData) -> Result<(Vec<Figure>, Vec<String>), ReportE
 }
 
 /// The summary rows of a comparison.
-pub fn summary_rows(data: &CompareData) -> Result<Vec<(String, String)>, ReportError> {
-    let s = &data.summary;
-    let mut rows = Vec::new();
-    for (key, label) in [
-        (k::SOURCE, "source"),
-        (k::RUNS, "runs per filter"),
-        (k::CONFIDENCE, "confidence"),
-        (k::BASE_SEED, "base seed"),
-    ] {
-        if let Some(v) = s.get(key) {
-            rows.push((label.to_string(), format_value(v)));
-        }
-    }
-    let names: Vec<&str> = data.filters.iter().map(|f| f.name.as_str()).collect();
+pub fn summary_rows(data: &CompareData) -> Vec<(String, String)> {
+    let mut rows = scalar_rows(&data.summary, COMPARE_SUMMARY);
+    let names: Vec<&str> = data.filters.iter().map(FilterData::name).collect();
     rows.push(("filters".into(), names.join(", ")));
-    if let Some(c) = s.str(k::CONTROLLER)? {
-        rows.push(("controller".into(), c.to_string()));
-    }
-    Ok(rows)
+    rows.push(("controller".into(), data.summary.controller.clone()));
+    rows
 }
 
 /// The page's list of files read.
 pub fn sources(data: &CompareData) -> Vec<String> {
-    let mut v = vec![keys::COMPARE.to_string(), keys::SCENARIO.to_string()];
+    let mut v = vec![files::COMPARE.to_string(), files::SCENARIO.to_string()];
     if data.timing.is_some() {
-        v.push(keys::COMPARE_TIMING.to_string());
+        v.push(files::COMPARE_TIMING.to_string());
     }
     for f in &data.filters {
-        v.push(keys::compare_steps(&f.name));
-        v.push(keys::compare_landmarks(&f.name));
+        v.push(files::compare_steps(f.name()));
+        v.push(files::compare_landmarks(f.name()));
     }
     v
 }

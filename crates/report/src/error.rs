@@ -1,12 +1,16 @@
 use std::path::PathBuf;
 
+use ekfslam_results::files;
+
 /// Why a report could not be made. Every variant names the file (and where it helps, the line and key).
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
     #[error(
-        "{dir}: not a result folder: it has no summary.json (a run, from `ekfslam run --out`), \
-         mc_summary.json (a Monte-Carlo study, from `ekfslam mc --out`) or compare.json (a comparison, from \
-         `ekfslam compare --out`)"
+        "{dir}: not a result folder: it has no {} (a run, from `ekfslam run --out`), {} (a Monte-Carlo study, \
+         from `ekfslam mc --out`) or {} (a comparison, from `ekfslam compare --out`)",
+        files::SUMMARY,
+        files::MC_SUMMARY,
+        files::COMPARE
     )]
     NotAResultFolder { dir: PathBuf },
     #[error("{path}: cannot read: {source}")]
@@ -14,9 +18,19 @@ pub enum ReportError {
         path: PathBuf,
         source: std::io::Error,
     },
-    #[error("{path}: not valid JSON: {source}")]
+    /// Not JSON at all, or JSON without what the file's type requires: the key where it is known, and
+    /// serde_json's line and column.
+    #[error(
+        "{path}: {}{source}",
+        match (source.is_data(), key) {
+            (false, _) => "not valid JSON: ".to_string(),
+            (true, Some(key)) => format!("key `{key}`: "),
+            (true, None) => String::new(),
+        }
+    )]
     Json {
         path: PathBuf,
+        key: Option<String>,
         source: serde_json::Error,
     },
     #[error("{path}: not valid TOML: {message}")]
@@ -31,18 +45,21 @@ pub enum ReportError {
         key: String,
         problem: Problem,
     },
-    #[error("{path}:{line}: column `{column}`: {problem}")]
+    #[error("{path}:{line}: record {record}, column `{column}`: {problem}")]
     Cell {
         path: PathBuf,
         line: u64,
+        record: u64,
         column: String,
         problem: Problem,
     },
-    #[error("{path}: column `{column}` is missing (the header has: {header})")]
-    MissingColumn {
+    /// A record that does not fit the file's row type as a whole (a required column the header lacks).
+    #[error("{path}:{line}: record {record}: {message}")]
+    Record {
         path: PathBuf,
-        column: String,
-        header: String,
+        line: u64,
+        record: u64,
+        message: String,
     },
     #[error("figure `{figure}`: {message}")]
     Draw { figure: String, message: String },
@@ -64,4 +81,6 @@ pub enum Problem {
     },
     #[error("is not finite: `{found}`")]
     NotFinite { found: String },
+    #[error("{0}")]
+    Invalid(String),
 }

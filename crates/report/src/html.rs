@@ -2,9 +2,9 @@
 
 use std::fmt::Write;
 
-use serde_json::Value;
+use ekfslam_results::files;
 
-use crate::input::Json;
+use crate::keys::Scalar;
 use crate::map::Landmark;
 use crate::plot::Figure;
 
@@ -86,28 +86,51 @@ pub fn format_number(x: f64) -> String {
     }
 }
 
-/// A JSON value for people; integers keep every digit (seeds do not fit an f64).
-pub fn format_value(v: &Value) -> String {
-    match v {
-        Value::Number(n) if n.is_u64() || n.is_i64() => n.to_string(),
-        Value::Number(n) => n.as_f64().map_or_else(|| n.to_string(), format_number),
-        Value::String(s) => s.clone(),
-        Value::Null => "—".into(),
-        other => other.to_string(),
+/// A value of a result file as a table shows it; `None` is shown as "—".
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Shown<'a> {
+    /// Counts, steps and seeds, with every digit (a seed does not fit an f64).
+    Integer(Option<u64>),
+    Number(Option<f64>),
+    Text(&'a str),
+}
+
+impl Shown<'_> {
+    pub fn count(n: usize) -> Self {
+        Self::Integer(Some(n as u64))
+    }
+
+    /// The text, or `None` for a value the file leaves out.
+    pub fn text(self) -> Option<String> {
+        match self {
+            Self::Integer(n) => n.map(|n| n.to_string()),
+            Self::Number(x) => x.map(format_number),
+            Self::Text(s) => Some(s.to_string()),
+        }
+    }
+
+    /// The text, a share in per cent to one decimal when `percent`.
+    pub fn cell(self, percent: bool) -> String {
+        match self {
+            Self::Number(Some(x)) if percent => {
+                format!("{} %", format_number((x * 1000.0).round() / 10.0))
+            }
+            other => other.text().unwrap_or_else(|| "—".to_string()),
+        }
     }
 }
 
-/// The rows of a key–value table: the keys of `scalars` that the file has, with their unit.
-pub fn scalar_rows(json: &Json, scalars: &[(&str, &str, &str)]) -> Vec<(String, String)> {
+/// The rows of a key–value table, the unit after each value the file has.
+pub fn scalar_rows<T>(t: &T, scalars: &[Scalar<T>]) -> Vec<(String, String)> {
     scalars
         .iter()
-        .filter_map(|&(key, label, unit)| {
-            let v = json.value.get(key)?;
-            let mut text = format_value(v);
-            if !unit.is_empty() && !v.is_null() {
-                text = format!("{text} {unit}");
-            }
-            Some((label.to_string(), text))
+        .map(|s| {
+            let text = match (s.value)(t).text() {
+                Some(text) if !s.unit.is_empty() => format!("{text} {}", s.unit),
+                Some(text) => text,
+                None => "—".to_string(),
+            };
+            (s.label.to_string(), text)
         })
         .collect()
 }
@@ -249,7 +272,8 @@ impl Page<'_> {
         }
         let _ = writeln!(
             o,
-            "<details><summary>scenario.toml</summary>\n<pre>{}</pre></details>",
+            "<details><summary>{}</summary>\n<pre>{}</pre></details>",
+            files::SCENARIO,
             escape(self.scenario_text)
         );
         let _ = writeln!(
@@ -283,9 +307,14 @@ mod tests {
     }
 
     #[test]
-    fn integers_in_json_keep_every_digit() {
-        let v: Value = serde_json::from_str("3595544800446187243").unwrap();
-        assert_eq!(format_value(&v), "3595544800446187243");
+    fn integers_keep_every_digit() {
+        let seed: u64 = serde_json::from_str("3595544800446187243").unwrap();
+        assert_eq!(
+            Shown::Integer(Some(seed)).text().unwrap(),
+            "3595544800446187243"
+        );
+        assert_eq!(Shown::Integer(None).cell(false), "—");
+        assert_eq!(Shown::Number(Some(0.95)).cell(true), "95 %");
     }
 
     #[test]

@@ -1,35 +1,13 @@
-//! Every file name, JSON key and CSV column the report reads, in one place: a renamed key is one edit here. Keys
-//! name their unit where it could be read two ways (`…_per_dof`, `…_per_observation`).
+//! What the report names that no result type defines: the keys it reads from `scenario.toml` (an input, whose
+//! schema lives in the scenario crate the report does not depend on), and the labels and units of its tables.
+//! Result files are read as the types their writers serialise (`ekfslam_results`): none of their keys is
+//! spelled here.
 
-/// Files of a single run folder.
-pub const SUMMARY: &str = "summary.json";
-pub const STEPS: &str = "steps.csv";
-pub const TIMING: &str = "timing.json";
-/// Optional: per-landmark truth, estimate and covariance. Columns in [`landmarks`].
-pub const LANDMARKS: &str = "landmarks.csv";
+use ekfslam_results::compare::{CompareRow, CompareSummary, CompareTiming};
+use ekfslam_results::mc::{McSummary, McTiming, StatSummary, Statistic};
+use ekfslam_results::run::{Summary, TimingReport};
 
-/// Files of a Monte-Carlo folder.
-pub const MC_SUMMARY: &str = "mc_summary.json";
-pub const MC_STEPS: &str = "mc_steps.csv";
-pub const MC_TIMING: &str = "mc_timing.json";
-
-/// Files of a comparison folder (`ekfslam compare --out`).
-pub const COMPARE: &str = "compare.json";
-pub const COMPARE_TIMING: &str = "compare_timing.json";
-
-/// A compared filter's per-step statistics over its runs, in the columns of `mc_steps.csv` ([`mc_steps`]).
-pub fn compare_steps(filter: &str) -> String {
-    format!("compare_steps_{filter}.csv")
-}
-
-/// A compared filter's final map in run 0, in the columns of `landmarks.csv` ([`landmarks`]); empty when the
-/// filter mapped no landmark.
-pub fn compare_landmarks(filter: &str) -> String {
-    format!("compare_landmarks_{filter}.csv")
-}
-
-/// In every kind of folder: the resolved scenario.
-pub const SCENARIO: &str = "scenario.toml";
+use crate::html::Shown;
 
 /// `scenario.toml`.
 pub mod scenario {
@@ -53,272 +31,205 @@ pub mod scenario {
     pub const IDS: &str = "ids";
 }
 
-/// `summary.json` of a single run.
-pub mod summary {
-    pub const SCENARIO: &str = "scenario";
-    pub const SEED: &str = "seed";
-    pub const SOURCE: &str = "source";
-    pub const LANDMARKS: &str = "landmarks";
-    pub const LANDMARK_ID: &str = "id";
-    pub const LANDMARK_X: &str = "x";
-    pub const LANDMARK_Y: &str = "y";
-    pub const LANDMARK_ERROR: &str = "error_m";
-    pub const NOTES: &str = "dataset_notes";
-    /// Numbers shown in the summary table: key, label, unit.
-    pub const SCALARS: &[(&str, &str, &str)] = &[
-        ("steps", "steps", ""),
-        ("pose_rmse_m", "position RMSE", "m"),
-        ("heading_rmse_rad", "heading RMSE", "rad"),
-        ("landmark_rmse_m", "landmark RMSE", "m"),
-        ("landmarks_mapped", "landmarks mapped", ""),
-        ("final_pose_nees", "final pose NEES (3 dof)", ""),
-        ("mean_pose_nees", "mean pose NEES (3 dof)", ""),
-        ("median_pose_nees", "median pose NEES (3 dof)", ""),
-        (
-            "mean_nis_per_observation",
-            "mean NIS per observation (2 dof)",
-            "",
-        ),
-        (
-            "median_nis_per_observation",
-            "median NIS per observation (2 dof)",
-            "",
-        ),
-        ("observations_used", "observations used", ""),
-        ("observations_rejected", "observations rejected", ""),
-        ("bumps", "steps with a bump", ""),
-        ("waypoints_given_up", "waypoints given up", ""),
-    ];
+/// A row of a key–value table: label, unit (empty for none), and the value from the file.
+pub struct Scalar<T> {
+    pub label: &'static str,
+    pub unit: &'static str,
+    pub value: fn(&T) -> Shown<'_>,
 }
 
-/// `steps.csv` of a single run.
-pub mod steps {
-    pub const STEP: &str = "step";
-    pub const TRUE_X: &str = "true_x";
-    pub const TRUE_Y: &str = "true_y";
-    pub const EST_X: &str = "est_x";
-    pub const EST_Y: &str = "est_y";
-    pub const SIGMA_X: &str = "sigma_x";
-    pub const SIGMA_Y: &str = "sigma_y";
-    pub const SIGMA_THETA: &str = "sigma_theta";
-    /// Signed, wrapped to (−π, π].
-    pub const HEADING_ERROR: &str = "heading_error";
-    pub const POSE_NEES: &str = "pose_nees";
-    pub const POSITION_NEES: &str = "position_nees";
-    pub const MAP_NEES: &str = "map_nees";
-    pub const MAP_DOF: &str = "map_dof";
-    pub const NIS: &str = "nis";
-    pub const NIS_DOF: &str = "nis_dof";
+const fn row<T>(label: &'static str, unit: &'static str, value: fn(&T) -> Shown<'_>) -> Scalar<T> {
+    Scalar { label, unit, value }
 }
 
-/// `landmarks.csv` (optional; not written by the harness yet).
-pub mod landmarks {
-    pub const ID: &str = "id";
-    pub const TRUE_X: &str = "true_x";
-    pub const TRUE_Y: &str = "true_y";
-    pub const EST_X: &str = "est_x";
-    pub const EST_Y: &str = "est_y";
-    pub const COV_XX: &str = "cov_xx";
-    pub const COV_XY: &str = "cov_xy";
-    pub const COV_YY: &str = "cov_yy";
-}
-
-/// `mc_summary.json`.
-pub mod mc_summary {
-    pub const SCENARIO: &str = "scenario";
-    pub const RUNS: &str = "runs";
-    pub const CONFIDENCE: &str = "confidence";
-    pub const BASE_SEED: &str = "base_seed";
-    pub const VERDICT: &str = "verdict";
-    pub const RULE: &str = "rule";
-    pub const STATISTICS: &str = "statistics";
-    pub const STATISTIC: &str = "statistic";
-    pub const BUMPED_SEEDS: &str = "bumped_seeds";
-    /// Columns of the verdict table, one row per entry of `statistics`: key, label, shown as a percentage.
-    pub const STATISTIC_COLUMNS: &[(&str, &str, bool)] = &[
-        ("anees", "ANEES", false),
-        ("anees_median", "median", false),
-        ("anees_per_dof", "per dof", false),
-        ("anees_median_per_dof", "median per dof", false),
-        ("steps_judged", "steps judged", false),
-        ("fraction_in_bounds", "inside", true),
-        ("fraction_above", "above", true),
-        ("fraction_below", "below", true),
-        ("steps_with_missing_runs", "steps missing runs", false),
-    ];
-    pub const STATISTIC_VERDICT: &str = "verdict";
-    /// Numbers shown in the summary table: key, label, unit.
-    pub const SCALARS: &[(&str, &str, &str)] = &[
-        ("runs", "runs", ""),
-        ("confidence", "confidence", ""),
-        ("base_seed", "base seed", ""),
-        ("anees_pose", "pose ANEES (3 dof), mean over runs", ""),
-        (
-            "anees_pose_median",
-            "pose ANEES (3 dof), median over runs",
-            "",
-        ),
-        ("anees_map_per_dof", "map ANEES per dof, mean over runs", ""),
-        (
-            "anees_map_median_per_dof",
-            "map ANEES per dof, median over runs",
-            "",
-        ),
-        ("mean_nis_per_dof", "NIS per dof, mean over runs", ""),
-        ("median_nis_per_dof", "NIS per dof, median over runs", ""),
-        ("position_rmse_m", "position RMSE", "m"),
-        ("heading_rmse_rad", "heading RMSE", "rad"),
-        ("runs_with_bumps", "runs with bumps", ""),
-    ];
-}
-
-/// `mc_steps.csv`: per step, the mean over the runs of each statistic, its χ² bounds, and the total dof over runs.
-pub mod mc_steps {
-    pub const STEP: &str = "step";
-    pub const RUNS: &str = "runs";
-    pub const POSITION_RMSE: &str = "position_rmse_m";
-    pub const HEADING_RMSE: &str = "heading_rmse_rad";
-
-    /// The columns of one statistic. `median`, `p05` and `p95` are quantiles over the runs in the unit of `mean`
-    /// (exact or sketched: `quantiles` in `mc_summary.json`); they are drawn when present.
-    pub struct Statistic {
-        pub title: &'static str,
-        pub mean: &'static str,
-        pub dof: &'static str,
-        pub lo: &'static str,
-        pub hi: &'static str,
-        pub median: &'static str,
-        pub p05: &'static str,
-        pub p95: &'static str,
-        /// Plot per degree of freedom (the dof changes along the run: the map grows, the observations vary).
-        pub per_dof: bool,
-        /// Only steps with an update have a value (the NIS): drawn joined across the steps without one, which a
-        /// single run of a data set has more of than steps with.
-        pub sparse: bool,
-    }
-
-    pub const STATISTICS: [Statistic; 4] = [
-        Statistic {
-            title: "pose NEES (3 dof)",
-            mean: "pose_mean",
-            dof: "pose_dof",
-            lo: "pose_lo",
-            hi: "pose_hi",
-            median: "pose_median",
-            p05: "pose_p05",
-            p95: "pose_p95",
-            per_dof: false,
-            sparse: false,
-        },
-        Statistic {
-            title: "position NEES (2 dof)",
-            mean: "position_mean",
-            dof: "position_dof",
-            lo: "position_lo",
-            hi: "position_hi",
-            median: "position_median",
-            p05: "position_p05",
-            p95: "position_p95",
-            per_dof: false,
-            sparse: false,
-        },
-        Statistic {
-            title: "map NEES per dof",
-            mean: "map_mean",
-            dof: "map_dof",
-            lo: "map_lo",
-            hi: "map_hi",
-            median: "map_median",
-            p05: "map_p05",
-            p95: "map_p95",
-            per_dof: true,
-            sparse: false,
-        },
-        Statistic {
-            title: "NIS per dof",
-            mean: "nis_mean",
-            dof: "nis_dof",
-            lo: "nis_lo",
-            hi: "nis_hi",
-            median: "nis_median",
-            p05: "nis_p05",
-            p95: "nis_p95",
-            per_dof: true,
-            sparse: true,
-        },
-    ];
-}
-
-/// `compare.json`.
-pub mod compare {
-    pub const SCENARIO: &str = "scenario";
-    pub const SOURCE: &str = "source";
-    pub const CONTROLLER: &str = "controller";
-    pub const RUNS: &str = "runs";
-    pub const CONFIDENCE: &str = "confidence";
-    pub const BASE_SEED: &str = "base_seed";
-    pub const SEEDS: &str = "seeds";
-    /// One object per filter, in the order compared.
-    pub const ROWS: &str = "rows";
-    pub const FILTER: &str = "filter";
-    pub const POSE_BOUNDS_LO: &str = "pose_bounds_lo";
-    pub const POSE_BOUNDS_HI: &str = "pose_bounds_hi";
-
-    /// How a column of the comparison table is shown.
-    #[derive(Clone, Copy, PartialEq, Eq)]
-    pub enum Show {
-        Number,
-        /// A share, shown in per cent.
-        Percent,
-        /// As written (a name, a step number); "—" when absent, as for every column.
-        Text,
-    }
-
-    /// Columns of the comparison table from each row: key, label, how shown.
-    pub const ROW_COLUMNS: &[(&str, &str, Show)] = &[
-        ("pose_anees", "pose ANEES", Show::Number),
-        ("pose_anees_median_run", "median run", Show::Number),
-        ("pose_fraction_in_bounds", "inside bounds", Show::Percent),
-        (
-            "pose_above_bounds_from_step",
-            "above for good from step",
-            Show::Text,
-        ),
-        ("map_nees_per_dof", "map NEES / dof", Show::Number),
-        ("nis_per_dof", "NIS / dof", Show::Number),
-        ("position_rmse_m", "position RMSE [m]", Show::Number),
-        ("heading_rmse_rad", "heading RMSE [rad]", Show::Number),
-        ("landmark_rmse_m", "landmark RMSE [m]", Show::Number),
-        ("landmark_rmse_aligned_m", "aligned [m]", Show::Number),
-        ("map_rotation_deg", "map rotation [°]", Show::Number),
-        ("runs_with_bumps", "runs bumped", Show::Number),
-        ("verdict", "verdict", Show::Text),
-    ];
-}
-
-/// `compare_timing.json`: per filter (key `filters`, each with `filter`), the compute time per step.
-pub mod compare_timing {
-    pub const FILTERS: &str = "filters";
-    pub const FILTER: &str = "filter";
-    pub const SECONDS_PER_STEP: &str = "seconds_per_step";
-}
-
-/// `timing.json` / `mc_timing.json` / `compare_timing.json`: key, label, unit, scale applied before printing.
-pub const TIMING_SCALARS: &[(&str, &str, &str, f64)] = &[
-    (
-        "step_s_without_recording",
-        "time per step without recording",
-        "µs",
-        1e6,
-    ),
-    (
-        "step_s_with_recording",
-        "time per step with recording",
-        "µs",
-        1e6,
-    ),
-    ("wall_s", "wall time of the run", "s", 1.0),
-    ("seconds", "wall time", "s", 1.0),
-    ("threads", "threads", "", 1.0),
-    ("runs_per_second", "runs per second", "1/s", 1.0),
+/// The summary table of a single run.
+pub const RUN_SUMMARY: &[Scalar<Summary>] = &[
+    row("source", "", |s| Shown::Text(&s.source)),
+    row("seed", "", |s| Shown::Integer(Some(s.seed))),
+    row("steps", "", |s| Shown::Integer(Some(s.totals.steps))),
+    row("position RMSE", "m", |s| {
+        Shown::Number(s.totals.pose_rmse_m)
+    }),
+    row("heading RMSE", "rad", |s| {
+        Shown::Number(s.totals.heading_rmse_rad)
+    }),
+    row("landmark RMSE", "m", |s| {
+        Shown::Number(s.totals.landmark_rmse_m)
+    }),
+    row("landmarks mapped", "", |s| {
+        Shown::count(s.totals.landmarks_mapped)
+    }),
+    row("final pose NEES (3 dof)", "", |s| {
+        Shown::Number(s.totals.final_pose_nees)
+    }),
+    row("mean pose NEES (3 dof)", "", |s| {
+        Shown::Number(s.totals.mean_pose_nees)
+    }),
+    row("median pose NEES (3 dof)", "", |s| {
+        Shown::Number(s.totals.median_pose_nees)
+    }),
+    row("mean NIS per observation (2 dof)", "", |s| {
+        Shown::Number(s.totals.mean_nis_per_observation)
+    }),
+    row("median NIS per observation (2 dof)", "", |s| {
+        Shown::Number(s.totals.median_nis_per_observation)
+    }),
+    row("observations used", "", |s| {
+        Shown::count(s.totals.observations_used)
+    }),
+    row("observations rejected", "", |s| {
+        Shown::count(s.totals.observations_rejected)
+    }),
+    row("steps with a bump", "", |s| Shown::count(s.totals.bumps)),
+    row("waypoints given up", "", |s| {
+        Shown::count(s.totals.waypoints_given_up)
+    }),
 ];
+
+/// The summary table of a Monte-Carlo study.
+pub const MC_SUMMARY: &[Scalar<McSummary>] = &[
+    row("runs", "", |s| Shown::count(s.runs)),
+    row("confidence", "", |s| Shown::Number(Some(s.confidence))),
+    row("base seed", "", |s| Shown::Integer(Some(s.base_seed))),
+    row("pose ANEES (3 dof), mean over runs", "", |s| {
+        Shown::Number(s.anees_pose)
+    }),
+    row("pose ANEES (3 dof), median over runs", "", |s| {
+        Shown::Number(s.anees_pose_median)
+    }),
+    row("map ANEES per dof, mean over runs", "", |s| {
+        Shown::Number(s.anees_map_per_dof)
+    }),
+    row("map ANEES per dof, median over runs", "", |s| {
+        Shown::Number(s.anees_map_median_per_dof)
+    }),
+    row("NIS per dof, mean over runs", "", |s| {
+        Shown::Number(s.mean_nis_per_dof)
+    }),
+    row("NIS per dof, median over runs", "", |s| {
+        Shown::Number(s.median_nis_per_dof)
+    }),
+    row("position RMSE", "m", |s| Shown::Number(s.position_rmse_m)),
+    row("heading RMSE", "rad", |s| Shown::Number(s.heading_rmse_rad)),
+    row("runs with bumps", "", |s| Shown::count(s.runs_with_bumps)),
+];
+
+/// The summary table of a comparison (the compared filters and the controller follow).
+pub const COMPARE_SUMMARY: &[Scalar<CompareSummary>] = &[
+    row("source", "", |s| Shown::Text(&s.source)),
+    row("runs per filter", "", |s| Shown::count(s.runs)),
+    row("confidence", "", |s| Shown::Number(Some(s.confidence))),
+    row("base seed", "", |s| Shown::Integer(Some(s.base_seed))),
+];
+
+/// The timing table of a run; times per step in µs.
+pub const RUN_TIMING: &[Scalar<TimingReport>] = &[
+    row("time per step without recording", "µs", |t| {
+        Shown::Number(Some(t.step_s_without_recording * 1e6))
+    }),
+    row("time per step with recording", "µs", |t| {
+        Shown::Number(Some(t.step_s_with_recording * 1e6))
+    }),
+    row("wall time of the run", "s", |t| {
+        Shown::Number(Some(t.wall_s))
+    }),
+    row("recording enabled", "", |t| {
+        Shown::Text(if t.recording_enabled { "true" } else { "false" })
+    }),
+];
+
+/// The timing table of a Monte-Carlo study.
+pub const MC_TIMING: &[Scalar<McTiming>] = &[
+    row("wall time", "s", |t| Shown::Number(Some(t.seconds))),
+    row("threads", "", |t| Shown::count(t.threads)),
+    row("runs per second", "1/s", |t| {
+        Shown::Number(Some(t.runs_per_second))
+    }),
+];
+
+/// The timing table of a comparison (the time per step of each filter is in the comparison table).
+pub const COMPARE_TIMING: &[Scalar<CompareTiming>] = &[
+    row("wall time", "s", |t| Shown::Number(Some(t.seconds))),
+    row("threads", "", |t| Shown::count(t.threads)),
+];
+
+/// A column of a table with a row per statistic or per filter: label, value, whether a share shown in per cent.
+pub struct TableColumn<T> {
+    pub label: &'static str,
+    pub value: fn(&T) -> Shown<'_>,
+    pub percent: bool,
+}
+
+const fn column<T>(
+    label: &'static str,
+    percent: bool,
+    value: fn(&T) -> Shown<'_>,
+) -> TableColumn<T> {
+    TableColumn {
+        label,
+        value,
+        percent,
+    }
+}
+
+/// The verdict table of a Monte-Carlo study, a row per statistic (its name and verdict first and last).
+pub const STATISTIC_COLUMNS: &[TableColumn<StatSummary>] = &[
+    column("ANEES", false, |s| Shown::Number(s.anees)),
+    column("median", false, |s| Shown::Number(s.anees_median)),
+    column("per dof", false, |s| Shown::Number(s.anees_per_dof)),
+    column("median per dof", false, |s| {
+        Shown::Number(s.anees_median_per_dof)
+    }),
+    column("steps judged", false, |s| Shown::count(s.steps_judged)),
+    column("inside", true, |s| Shown::Number(s.fraction_in_bounds)),
+    column("above", true, |s| Shown::Number(s.fraction_above)),
+    column("below", true, |s| Shown::Number(s.fraction_below)),
+    column("steps missing runs", false, |s| {
+        Shown::count(s.steps_with_missing_runs)
+    }),
+];
+
+/// The comparison table, a row per filter (its name first, its time per step last).
+pub const COMPARE_COLUMNS: &[TableColumn<CompareRow>] = &[
+    column("pose ANEES", false, |r| Shown::Number(r.pose_anees)),
+    column("median run", false, |r| {
+        Shown::Number(r.pose_anees_median_run)
+    }),
+    column("inside bounds", true, |r| {
+        Shown::Number(r.pose_fraction_in_bounds)
+    }),
+    column("above for good from step", false, |r| {
+        Shown::Integer(r.pose_above_bounds_from_step)
+    }),
+    column("map NEES / dof", false, |r| {
+        Shown::Number(r.map_nees_per_dof)
+    }),
+    column("NIS / dof", false, |r| Shown::Number(r.nis_per_dof)),
+    column("position RMSE [m]", false, |r| {
+        Shown::Number(r.position_rmse_m)
+    }),
+    column("heading RMSE [rad]", false, |r| {
+        Shown::Number(r.heading_rmse_rad)
+    }),
+    column("landmark RMSE [m]", false, |r| {
+        Shown::Number(r.landmark_rmse_m)
+    }),
+    column("aligned [m]", false, |r| {
+        Shown::Number(r.landmark_rmse_aligned_m)
+    }),
+    column("map rotation [°]", false, |r| {
+        Shown::Number(r.map_rotation_deg)
+    }),
+    column("runs bumped", false, |r| Shown::count(r.runs_with_bumps)),
+    column("verdict", false, |r| Shown::Text(&r.verdict)),
+];
+
+/// The title of a statistic's panel.
+pub fn statistic_title(s: Statistic) -> &'static str {
+    match s {
+        Statistic::PoseNees => "pose NEES (3 dof)",
+        Statistic::PositionNees => "position NEES (2 dof)",
+        Statistic::MapNees => "map NEES per dof",
+        Statistic::Nis => "NIS per dof",
+    }
+}

@@ -4,8 +4,9 @@
 //! The report reads only the result files of a folder — a run's (`summary.json`, `steps.csv`, `scenario.toml`,
 //! `timing.json`), a Monte-Carlo study's (`mc_summary.json`, `mc_steps.csv`, `scenario.toml`, `mc_timing.json`) or a
 //! comparison's (`compare.json`, per filter `compare_steps_<filter>.csv` and `compare_landmarks_<filter>.csv`,
-//! `scenario.toml`, `compare_timing.json`) — so it can be made again from any folder, long after the run. What the files do not carry is listed in the
-//! report, with the file and columns that would carry it. Every key it reads is named in [`keys`].
+//! `scenario.toml`, `compare_timing.json`) — so it can be made again from any folder, long after the run. What the
+//! files do not carry is listed in the report, with the file and columns that would carry it. The result files are
+//! read as the types their writers serialise (`ekfslam_results`), so a writer and the report cannot drift apart.
 //!
 //! ```no_run
 //! let files = ekfslam_report::write_report(std::path::Path::new("results/square"))?;
@@ -17,20 +18,24 @@ mod compare;
 mod error;
 mod html;
 mod input;
-pub mod keys;
+mod keys;
 mod map;
 mod mc;
 mod plot;
 mod run;
+mod scenario;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use ekfslam_eval::chi2::DEFAULT_CONFIDENCE;
+use ekfslam_results::files;
+use ekfslam_results::mc::McSummary;
+
 pub use error::{Problem, ReportError};
 pub use map::{ellipse, ellipse_scale_95};
 
-use html::{Landmarks, Page, format_value, scalar_rows};
-use input::Json;
+use html::{Landmarks, Page, Shown, scalar_rows};
 use plot::Figure;
 
 /// Name of the report page, in the result folder.
@@ -56,11 +61,11 @@ pub enum FolderKind {
 
 impl FolderKind {
     pub fn of(dir: &Path) -> Result<Self, ReportError> {
-        if dir.join(keys::COMPARE).exists() {
+        if dir.join(files::COMPARE).exists() {
             Ok(Self::Comparison)
-        } else if dir.join(keys::MC_SUMMARY).exists() {
+        } else if dir.join(files::MC_SUMMARY).exists() {
             Ok(Self::MonteCarlo)
-        } else if dir.join(keys::SUMMARY).exists() {
+        } else if dir.join(files::SUMMARY).exists() {
             Ok(Self::Run)
         } else {
             Err(ReportError::NotAResultFolder {
@@ -120,77 +125,46 @@ fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), ReportError> {
     Ok(())
 }
 
-fn timing_rows(timing: Option<&Json>) -> Vec<(String, String)> {
-    let Some(t) = timing else { return Vec::new() };
-    let mut rows: Vec<(String, String)> = keys::TIMING_SCALARS
-        .iter()
-        .filter_map(|&(key, label, unit, scale)| {
-            let x = t.value.get(key)?.as_f64()?;
-            let text = html::format_number(x * scale);
-            Some((
-                label.to_string(),
-                if unit.is_empty() {
-                    text
-                } else {
-                    format!("{text} {unit}")
-                },
-            ))
-        })
-        .collect();
-    if let Some(v) = t.value.get("recording_enabled") {
-        rows.push(("recording enabled".into(), format_value(v)));
-    }
-    rows
-}
-
 fn run_page(dir: &Path) -> Result<(String, Vec<Figure>), ReportError> {
     let data = run::RunData::read(dir)?;
     let (figures, notes) = run::figures(&data)?;
     let s = &data.summary;
-    let name = s.required_str(keys::summary::SCENARIO)?;
-    let mut summary = vec![];
-    for key in [keys::summary::SOURCE, keys::summary::SEED] {
-        if let Some(v) = s.get(key) {
-            summary.push((key.to_string(), format_value(v)));
-        }
-    }
-    summary.extend(scalar_rows(s, keys::summary::SCALARS));
-    let dataset_notes = s
-        .array(keys::summary::NOTES)?
-        .map(|a| a.iter().map(format_value).collect())
-        .unwrap_or_default();
     let verdict = format!(
         "<p>A single run has no verdict ({} carries none): the consistency of a filter is judged over many runs, \
          by <code>ekfslam mc</code>. The NEES and NIS figures show this run against the χ² {:.0} % interval \
          of each step.</p>\n",
-        keys::SUMMARY,
-        run::CONFIDENCE * 100.0
+        files::SUMMARY,
+        DEFAULT_CONFIDENCE * 100.0
     );
-    let mut sources = vec![keys::SUMMARY, keys::STEPS, keys::SCENARIO];
+    let mut sources = vec![files::SUMMARY, files::STEPS, files::SCENARIO];
     if data.timing.is_some() {
-        sources.push(keys::TIMING);
+        sources.push(files::TIMING);
     }
-    if data.landmarks_from == keys::LANDMARKS {
-        sources.push(keys::LANDMARKS);
+    if data.landmarks_from == files::LANDMARKS {
+        sources.push(files::LANDMARKS);
     }
     let page = Page {
-        title: format!("ekfslam report: {name}"),
+        title: format!("ekfslam report: {}", s.scenario),
         description: data.scenario.description.clone(),
         kind: "a single run",
         verdict_title: "Verdict",
         verdict,
-        summary,
+        summary: scalar_rows(s, keys::RUN_SUMMARY),
         summary_note: None,
         figures: &figures,
         figure_dir: FIGURE_DIR,
         landmarks: Landmarks::Table(&data.landmarks, data.landmarks_from),
-        timing: timing_rows(data.timing.as_ref()),
-        notes: with_timing_note(notes, data.timing.is_none(), keys::TIMING),
-        dataset_notes,
+        timing: timing_rows(data.timing.as_ref(), keys::RUN_TIMING),
+        notes: with_timing_note(notes, data.timing.is_none(), files::TIMING),
+        dataset_notes: s.dataset_notes.clone(),
         scenario_text: &data.scenario.text,
         sources: sources.into_iter().map(str::to_string).collect(),
     };
     Ok((page.render(), figures))
+}
+
+fn timing_rows<T>(timing: Option<&T>, rows: &[keys::Scalar<T>]) -> Vec<(String, String)> {
+    timing.map_or_else(Vec::new, |t| scalar_rows(t, rows))
 }
 
 fn with_timing_note(mut notes: Vec<String>, missing: bool, file: &str) -> Vec<String> {
@@ -201,33 +175,30 @@ fn with_timing_note(mut notes: Vec<String>, missing: bool, file: &str) -> Vec<St
 }
 
 fn mc_page(dir: &Path) -> Result<(String, Vec<Figure>), ReportError> {
-    use keys::mc_summary as k;
     let data = mc::McData::read(dir)?;
     let (figures, notes) = mc::figures(&data)?;
     let s = &data.summary;
-    let name = s.required_str(k::SCENARIO)?;
-    let verdict = mc_verdict(s)?;
     let page = Page {
-        title: format!("ekfslam report: {name}"),
+        title: format!("ekfslam report: {}", s.scenario),
         description: data.scenario.description.clone(),
         kind: "a Monte-Carlo study",
         verdict_title: "Verdict",
-        verdict,
-        summary: scalar_rows(s, k::SCALARS),
-        summary_note: Some(mc::runs_note(&data)?),
+        verdict: mc_verdict(s),
+        summary: scalar_rows(s, keys::MC_SUMMARY),
+        summary_note: Some(mc::runs_note(&data)),
         figures: &figures,
         figure_dir: FIGURE_DIR,
         landmarks: Landmarks::Note(format!(
             "{} carries no per-landmark data.",
-            keys::MC_SUMMARY
+            files::MC_SUMMARY
         )),
-        timing: timing_rows(data.timing.as_ref()),
-        notes: with_timing_note(notes, data.timing.is_none(), keys::MC_TIMING),
+        timing: timing_rows(data.timing.as_ref(), keys::MC_TIMING),
+        notes: with_timing_note(notes, data.timing.is_none(), files::MC_TIMING),
         dataset_notes: Vec::new(),
         scenario_text: &data.scenario.text,
-        sources: [keys::MC_SUMMARY, keys::MC_STEPS, keys::SCENARIO]
+        sources: [files::MC_SUMMARY, files::MC_STEPS, files::SCENARIO]
             .into_iter()
-            .chain(data.timing.is_some().then_some(keys::MC_TIMING))
+            .chain(data.timing.is_some().then_some(files::MC_TIMING))
             .map(str::to_string)
             .collect(),
     };
@@ -239,28 +210,25 @@ fn compare_page(dir: &Path) -> Result<(String, Vec<Figure>), ReportError> {
     let (figures, notes) = compare::figures(&data)?;
     let first = &data.filters[0].steps;
     let page = Page {
-        title: format!(
-            "ekfslam report: {}",
-            data.summary.required_str(keys::compare::SCENARIO)?
-        ),
+        title: format!("ekfslam report: {}", data.summary.scenario),
         description: data.scenario.description.clone(),
         kind: "a comparison of filter variants on the same runs",
         verdict_title: "Comparison",
-        verdict: compare::table(&data)?,
-        summary: compare::summary_rows(&data)?,
+        verdict: compare::table(&data),
+        summary: compare::summary_rows(&data),
         summary_note: Some(mc::fewer_runs_sentence(
-            &first.required(keys::mc_steps::STEP)?,
-            &first.required(keys::mc_steps::RUNS)?,
+            &mc::steps_of(first),
+            &mc::runs_of(first),
             data.runs,
         )),
         figures: &figures,
         figure_dir: FIGURE_DIR,
         landmarks: Landmarks::Note(format!(
             "Each filter's map (run 0) is drawn above; the values, with truth and covariance, are in {}.",
-            keys::compare_landmarks("<filter>")
+            files::compare_landmarks("<filter>")
         )),
-        timing: timing_rows(data.timing.as_ref()),
-        notes: with_timing_note(notes, data.timing.is_none(), keys::COMPARE_TIMING),
+        timing: timing_rows(data.timing.as_ref(), keys::COMPARE_TIMING),
+        notes: with_timing_note(notes, data.timing.is_none(), files::COMPARE_TIMING),
         dataset_notes: Vec::new(),
         scenario_text: &data.scenario.text,
         sources: compare::sources(&data),
@@ -269,56 +237,42 @@ fn compare_page(dir: &Path) -> Result<(String, Vec<Figure>), ReportError> {
 }
 
 /// The overall verdict, its rule, and one row per statistic.
-fn mc_verdict(s: &Json) -> Result<String, ReportError> {
-    use keys::mc_summary as k;
+fn mc_verdict(s: &McSummary) -> String {
     let mut o = format!(
         "<p class=\"verdict\">{}</p>\n<p class=\"rule\">Rule: {}</p>\n",
-        html::escape(s.str(k::VERDICT)?.unwrap_or("(none in the file)")),
-        html::escape(s.str(k::RULE)?.unwrap_or("(none in the file)"))
+        html::escape(s.verdict.name()),
+        html::escape(&s.rule)
     );
-    let Some(stats) = s.array(k::STATISTICS)? else {
-        return Ok(o);
-    };
     o.push_str("<table>\n<tr><th>statistic</th>");
-    for (_, label, _) in k::STATISTIC_COLUMNS {
-        o.push_str(&format!("<th>{}</th>", html::escape(label)));
+    for c in keys::STATISTIC_COLUMNS {
+        o.push_str(&format!("<th>{}</th>", html::escape(c.label)));
     }
     o.push_str("<th>verdict</th></tr>\n");
-    for (i, stat) in stats.iter().enumerate() {
-        let cell = |key: &str| -> Result<String, ReportError> {
-            match stat.get(key) {
-                None | Some(serde_json::Value::Null) => Ok("—".into()),
-                Some(v) => input::number(v)
-                    .map(html::format_number)
-                    .map_err(|p| s.error(&format!("{}[{i}].{key}", k::STATISTICS), p)),
-            }
-        };
-        let text = |key: &str| stat.get(key).map_or_else(|| "—".to_string(), format_value);
+    for stat in &s.statistics {
         o.push_str(&format!(
             "<tr><td>{}</td>",
-            html::escape(&text(k::STATISTIC))
+            html::escape(stat.statistic.name())
         ));
-        for &(key, _, percent) in k::STATISTIC_COLUMNS {
-            let value = match stat.get(key).and_then(|v| v.as_f64()) {
-                Some(x) if percent => {
-                    format!("{} %", html::format_number((x * 1000.0).round() / 10.0))
-                }
-                _ => cell(key)?,
-            };
+        for c in keys::STATISTIC_COLUMNS {
+            let value = (c.value)(stat).cell(c.percent);
             o.push_str(&format!("<td>{}</td>", html::escape(&value)));
         }
         o.push_str(&format!(
             "<td>{}</td></tr>\n",
-            html::escape(&text(k::STATISTIC_VERDICT))
+            html::escape(stat.verdict.name())
         ));
     }
     o.push_str("</table>\n");
-    if let Some(b) = s.array(k::BUMPED_SEEDS)?.filter(|b| !b.is_empty()) {
-        let seeds: Vec<String> = b.iter().map(format_value).collect();
+    if !s.bumped_seeds.is_empty() {
+        let seeds: Vec<String> = s
+            .bumped_seeds
+            .iter()
+            .map(|&seed| Shown::Integer(Some(seed)).cell(false))
+            .collect();
         o.push_str(&format!(
             "<p>Runs with a bump (seeds): {}</p>\n",
             html::escape(&seeds.join(", "))
         ));
     }
-    Ok(o)
+    o
 }

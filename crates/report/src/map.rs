@@ -3,10 +3,10 @@
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::input::World;
 use crate::plot::{
     CONTEXT, DrawResult, ESTIMATE, FONT, HEADER, Key, Line, Plot, TRUTH, WIDTH, header, tick,
 };
+use crate::scenario::World;
 
 /// One landmark as the report knows it.
 #[derive(Clone, Debug, PartialEq)]

@@ -2,56 +2,112 @@
 
 use std::path::Path;
 
+use ekfslam_results::files;
+use ekfslam_results::mc::{McStepRow, McSummary, McTiming, Statistic};
 use plotters::style::Color;
 
 use crate::error::ReportError;
 use crate::html::format_number;
-use crate::input::{Json, ScenarioFile, Table};
-use crate::keys::{self, mc_steps as col};
+use crate::input::{Column, column, read_json, read_json_optional, read_rows};
+use crate::keys::statistic_title;
 use crate::plot::{
     Band, ESTIMATE, Figure, Line, MEDIAN, Panel, Panels, band_segments, bound_lines, quantile,
     render, segments, x_range,
 };
+use crate::scenario::ScenarioFile;
 
 pub struct McData {
-    pub summary: Json,
-    pub steps: Table,
+    pub summary: McSummary,
+    pub steps: Vec<McStepRow>,
     pub scenario: ScenarioFile,
-    pub timing: Option<Json>,
+    pub timing: Option<McTiming>,
 }
 
 impl McData {
     pub fn read(dir: &Path) -> Result<Self, ReportError> {
-        let summary = Json::read(&dir.join(keys::MC_SUMMARY))?;
-        summary.required_str(keys::mc_summary::SCENARIO)?;
-        summary.required_f64(keys::mc_summary::RUNS)?;
-        let steps = Table::read(&dir.join(keys::MC_STEPS))?;
-        for c in [col::STEP, col::RUNS] {
-            steps.required(c)?;
-        }
-        let scenario = ScenarioFile::read(&dir.join(keys::SCENARIO))?;
-        let timing = Json::read_optional(&dir.join(keys::MC_TIMING))?;
         Ok(Self {
-            summary,
-            steps,
-            scenario,
-            timing,
+            summary: read_json(&dir.join(files::MC_SUMMARY))?,
+            steps: read_rows(&dir.join(files::MC_STEPS))?,
+            scenario: ScenarioFile::read(&dir.join(files::SCENARIO))?,
+            timing: read_json_optional(&dir.join(files::MC_TIMING))?,
         })
     }
 }
+
+/// The columns of a steps file of a study (`mc_steps.csv`, a comparison's `compare_steps_<filter>.csv`) that the
+/// figures draw besides the statistics.
+pub const STEP: Column<McStepRow, u64> = column!(McStepRow, step);
+pub const RUNS: Column<McStepRow, usize> = column!(McStepRow, runs);
+pub const POSITION_RMSE: Column<McStepRow, Option<f64>> = column!(McStepRow, position_rmse_m);
+pub const HEADING_RMSE: Column<McStepRow, Option<f64>> = column!(McStepRow, heading_rmse_rad);
+
+/// The columns of one statistic in a steps file of a study: per step, the mean over the runs, the total dof over
+/// the runs, the bounds of the mean, and quantiles over the runs in the unit of the mean (exact or sketched:
+/// `quantiles` in `mc_summary.json`), which older files lack.
+pub struct StatisticColumns {
+    pub statistic: Statistic,
+    pub mean: Column<McStepRow, Option<f64>>,
+    pub dof: Column<McStepRow, usize>,
+    pub lo: Column<McStepRow, Option<f64>>,
+    pub hi: Column<McStepRow, Option<f64>>,
+    pub median: Column<McStepRow, Option<f64>>,
+    pub p05: Column<McStepRow, Option<f64>>,
+    pub p95: Column<McStepRow, Option<f64>>,
+}
+
+impl StatisticColumns {
+    pub fn title(&self) -> &'static str {
+        statistic_title(self.statistic)
+    }
+
+    /// Plot per degree of freedom (the dof changes along the run: the map grows, the observations vary).
+    pub fn per_dof(&self) -> bool {
+        self.statistic.per_dof()
+    }
+
+    /// Only steps with an update have a value (the NIS): drawn joined across the steps without one, which a single
+    /// run of a data set has more of than steps with.
+    pub fn sparse(&self) -> bool {
+        self.statistic == Statistic::Nis
+    }
+}
+
+macro_rules! statistic_columns {
+    ($statistic:ident: $mean:ident, $dof:ident, $lo:ident, $hi:ident, $median:ident, $p05:ident, $p95:ident) => {
+        StatisticColumns {
+            statistic: Statistic::$statistic,
+            mean: column!(McStepRow, $mean),
+            dof: column!(McStepRow, $dof),
+            lo: column!(McStepRow, $lo),
+            hi: column!(McStepRow, $hi),
+            median: column!(McStepRow, $median),
+            p05: column!(McStepRow, $p05),
+            p95: column!(McStepRow, $p95),
+        }
+    };
+}
+
+/// Every statistic, in the order of the panels.
+pub const STATISTICS: [StatisticColumns; 4] = [
+    statistic_columns!(PoseNees: pose_mean, pose_dof, pose_lo, pose_hi, pose_median, pose_p05, pose_p95),
+    statistic_columns!(PositionNees: position_mean, position_dof, position_lo, position_hi, position_median,
+        position_p05, position_p95),
+    statistic_columns!(MapNees: map_mean, map_dof, map_lo, map_hi, map_median, map_p05, map_p95),
+    statistic_columns!(Nis: nis_mean, nis_dof, nis_lo, nis_hi, nis_median, nis_p05, nis_p95),
+];
 
 /// Turns a column of `mc_steps.csv` (or a comparison's steps file) into per-dof values when `per_dof`, else leaves
 /// it as it is. The files hold the mean over runs of each run's statistic and the total dof over the runs, so
 /// dof / runs is the mean dof of one run, which turns a mean and its bounds into per-dof values.
 pub(crate) fn per_dof_scale(
     per_dof: bool,
-    dof: &[Option<f64>],
+    dof: &[usize],
     runs: &[f64],
 ) -> impl Fn(Vec<Option<f64>>) -> Vec<Option<f64>> + use<> {
     let per_run_dof: Vec<Option<f64>> = dof
         .iter()
         .zip(runs)
-        .map(|(d, &r)| d.filter(|&d| d > 0.0 && r > 0.0).map(|d| d / r))
+        .map(|(&d, &r)| (d > 0 && r > 0.0).then(|| d as f64 / r))
         .collect();
     move |v| {
         if !per_dof {
@@ -124,30 +180,36 @@ pub fn fewer_runs_sentence(step: &[f64], runs: &[f64], total: f64) -> String {
          file), because runs end at different steps. They are shaded grey in the figures; their bounds are those \
          of the runs present, hence wider.",
         format_number(least),
-        col::RUNS
+        RUNS.name
     )
 }
 
 /// [`fewer_runs_sentence`] for a study.
-pub fn runs_note(mc: &McData) -> Result<String, ReportError> {
-    Ok(fewer_runs_sentence(
-        &mc.steps.required(col::STEP)?,
-        &mc.steps.required(col::RUNS)?,
-        mc.summary.required_f64(keys::mc_summary::RUNS)?,
-    ))
+pub fn runs_note(mc: &McData) -> String {
+    fewer_runs_sentence(
+        &steps_of(&mc.steps),
+        &runs_of(&mc.steps),
+        mc.summary.runs as f64,
+    )
+}
+
+/// The steps of a steps file, for the x axis.
+pub(crate) fn steps_of(rows: &[McStepRow]) -> Vec<f64> {
+    STEP.of(rows).into_iter().map(|s| s as f64).collect()
+}
+
+/// The runs averaged at each step.
+pub(crate) fn runs_of(rows: &[McStepRow]) -> Vec<f64> {
+    RUNS.of(rows).into_iter().map(|r| r as f64).collect()
 }
 
 /// Figures of a study, in report order, and notes on what could not be drawn.
 pub fn figures(mc: &McData) -> Result<(Vec<Figure>, Vec<String>), ReportError> {
     let t = &mc.steps;
-    let step = t.required(col::STEP)?;
-    let runs = t.required(col::RUNS)?;
-    let total = mc.summary.required_f64(keys::mc_summary::RUNS)?;
-    let confidence = mc.summary.f64(keys::mc_summary::CONFIDENCE)?;
-    let pct = confidence.map_or_else(|| "χ²".to_string(), |c| format!("χ² {:.0} %", c * 100.0));
-    let opt = |c: &str| -> Result<Vec<Option<f64>>, ReportError> {
-        Ok(t.column(c)?.unwrap_or_else(|| vec![None; t.len()]))
-    };
+    let step = steps_of(t);
+    let runs = runs_of(t);
+    let total = mc.summary.runs as f64;
+    let pct = format!("χ² {:.0} %", mc.summary.confidence * 100.0);
     let shaded = fewer_runs(&step, &runs, total);
     let shade = (!shaded.is_empty()).then(|| (format!("fewer than {total} runs"), shaded.clone()));
     let mut notes = Vec::new();
@@ -155,27 +217,23 @@ pub fn figures(mc: &McData) -> Result<(Vec<Figure>, Vec<String>), ReportError> {
 
     let mut missing_spread = Vec::new();
     let mut panels = Vec::new();
-    for s in &col::STATISTICS {
-        let mean = opt(s.mean)?;
+    // A column an older file lacks reads as empty at every step.
+    let present = |c: &Column<McStepRow, Option<f64>>| t.iter().any(|r| (c.get)(r).is_some());
+    for s in &STATISTICS {
+        let mean = s.mean.of(t);
         if !mean.iter().any(Option::is_some) {
             notes.push(format!(
                 "No {} in {}: that panel is left out.",
-                s.title,
-                keys::MC_STEPS
+                s.title(),
+                files::MC_STEPS
             ));
             continue;
         }
-        let scale = per_dof_scale(s.per_dof, &opt(s.dof)?, &runs);
-        let (mean, lo, hi) = (scale(mean), scale(opt(s.lo)?), scale(opt(s.hi)?));
-        let median = t
-            .has(s.median)
-            .then(|| opt(s.median))
-            .transpose()?
-            .map(&scale);
-        let spread = match (t.has(s.p05), t.has(s.p95)) {
-            (true, true) => Some((scale(opt(s.p05)?), scale(opt(s.p95)?))),
-            _ => None,
-        };
+        let scale = per_dof_scale(s.per_dof(), &s.dof.of(t), &runs);
+        let (mean, lo, hi) = (scale(mean), scale(s.lo.of(t)), scale(s.hi.of(t)));
+        let median = present(&s.median).then(|| scale(s.median.of(t)));
+        let spread =
+            (present(&s.p05) && present(&s.p95)).then(|| (scale(s.p05.of(t)), scale(s.p95.of(t))));
         if median.is_none() || spread.is_none() {
             missing_spread.push(s);
         }
@@ -207,8 +265,8 @@ pub fn figures(mc: &McData) -> Result<(Vec<Figure>, Vec<String>), ReportError> {
             dashed: false,
         });
         panels.push(Panel {
-            title: s.title.to_string(),
-            y_label: if s.per_dof {
+            title: s.title().to_string(),
+            y_label: if s.per_dof() {
                 "per dof".into()
             } else {
                 "NEES".into()
@@ -230,12 +288,12 @@ pub fn figures(mc: &McData) -> Result<(Vec<Figure>, Vec<String>), ReportError> {
     if !missing_spread.is_empty() {
         let cols: Vec<String> = missing_spread
             .iter()
-            .map(|s| format!("{}, {}, {}", s.median, s.p05, s.p95))
+            .map(|s| format!("{}, {}, {}", s.median.name, s.p05.name, s.p95.name))
             .collect();
         notes.push(format!(
             "No median (dashed) and no band of the inner 90 % of runs: {} carries only the mean over runs. \
              It would need the columns {} (per step, over the runs, in the unit of the mean).",
-            keys::MC_STEPS,
+            files::MC_STEPS,
             cols.join("; ")
         ));
     }
@@ -259,12 +317,12 @@ pub fn figures(mc: &McData) -> Result<(Vec<Figure>, Vec<String>), ReportError> {
 
     let mut panels = Vec::new();
     for (c, title, unit) in [
-        (col::POSITION_RMSE, "position RMSE across runs", "m"),
-        (col::HEADING_RMSE, "heading RMSE across runs", "rad"),
+        (POSITION_RMSE, "position RMSE across runs", "m"),
+        (HEADING_RMSE, "heading RMSE across runs", "rad"),
     ] {
-        let v = opt(c)?;
+        let v = c.of(t);
         if !v.iter().any(Option::is_some) {
-            notes.push(format!("No {c} in {}.", keys::MC_STEPS));
+            notes.push(format!("No {} in {}.", c.name, files::MC_STEPS));
             continue;
         }
         let top = quantile(v.iter().flatten().copied(), 1.0)

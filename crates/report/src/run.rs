@@ -1,29 +1,41 @@
 //! A single run's folder: `summary.json`, `steps.csv`, `scenario.toml`, optionally `timing.json` and
 //! `landmarks.csv`; its figures.
 
-use std::collections::BTreeMap;
 use std::path::Path;
 
+use ekfslam_eval::chi2::{BoundsMemo, DEFAULT_CONFIDENCE};
+use ekfslam_results::files;
+use ekfslam_results::run::{FrameScores, LandmarkRow, StepRow, Summary, TimingReport, Totals};
 use plotters::style::Color;
-use statrs::distribution::{ChiSquared, ContinuousCDF};
 
-use crate::error::{Problem, ReportError};
-use crate::input::{Json, ScenarioFile, Table, number};
-use crate::keys::{self, steps as col};
+use crate::error::ReportError;
+use crate::input::{
+    field_name, part, read_json_optional, read_json_with_parts, read_rows, read_rows_unless_empty,
+};
 use crate::map::{Landmark, MapPlot};
 use crate::plot::{
     Band, ESTIMATE, Figure, Line, Panel, Panels, TRUTH, band_segments, bound_lines, quantile,
     render, segments, x_range,
 };
+use crate::scenario::ScenarioFile;
 
-/// Confidence of the per-step χ² intervals drawn for a single run (a run's files carry none).
-pub const CONFIDENCE: f64 = 0.95;
+/// The columns of `landmarks.csv` that carry the true positions and the covariances (named in the notes when
+/// the folder lacks them).
+pub const LANDMARK_TRUTH_COLUMNS: [&str; 2] = [
+    field_name!(LandmarkRow, true_x),
+    field_name!(LandmarkRow, true_y),
+];
+pub const LANDMARK_COVARIANCE_COLUMNS: [&str; 3] = [
+    field_name!(LandmarkRow, cov_xx),
+    field_name!(LandmarkRow, cov_xy),
+    field_name!(LandmarkRow, cov_yy),
+];
 
 pub struct RunData {
-    pub summary: Json,
-    pub steps: Table,
+    pub summary: Summary,
+    pub steps: Vec<StepRow>,
     pub scenario: ScenarioFile,
-    pub timing: Option<Json>,
+    pub timing: Option<TimingReport>,
     pub landmarks: Vec<Landmark>,
     /// Which file the landmark table came from.
     pub landmarks_from: &'static str,
@@ -31,19 +43,20 @@ pub struct RunData {
 
 impl RunData {
     pub fn read(dir: &Path) -> Result<Self, ReportError> {
-        let summary = Json::read(&dir.join(keys::SUMMARY))?;
-        summary.required_str(keys::summary::SCENARIO)?;
-        let steps = Table::read(&dir.join(keys::STEPS))?;
-        for c in [col::STEP, col::EST_X, col::EST_Y] {
-            steps.required(c)?;
-        }
-        let scenario = ScenarioFile::read(&dir.join(keys::SCENARIO))?;
-        let timing = Json::read_optional(&dir.join(keys::TIMING))?;
-        let (landmarks, landmarks_from) = match Table::read_optional(&dir.join(keys::LANDMARKS))? {
-            Some(table) => (landmarks_from_csv(&table)?, keys::LANDMARKS),
-            None => (landmarks_from_summary(&summary)?, keys::SUMMARY),
+        let summary: Summary = read_json_with_parts(
+            &dir.join(files::SUMMARY),
+            &[part::<Totals>, part::<FrameScores>],
+        )?;
+        let steps = read_rows(&dir.join(files::STEPS))?;
+        let scenario = ScenarioFile::read(&dir.join(files::SCENARIO))?;
+        let timing = read_json_optional(&dir.join(files::TIMING))?;
+        let landmarks_csv = dir.join(files::LANDMARKS);
+        let (mut landmarks, landmarks_from) = if landmarks_csv.exists() {
+            let rows: Vec<LandmarkRow> = read_rows_unless_empty(&landmarks_csv)?;
+            (landmarks_from_rows(&rows), files::LANDMARKS)
+        } else {
+            (landmarks_from_summary(&summary), files::SUMMARY)
         };
-        let mut landmarks = landmarks;
         if let Some(world) = &scenario.world {
             add_listed_truth(&mut landmarks, &world.landmarks);
         }
@@ -58,11 +71,8 @@ impl RunData {
     }
 
     /// True when `steps.csv` has a true pose on some step (not so for data sets without ground truth).
-    pub fn has_trajectory_truth(&self) -> Result<bool, ReportError> {
-        Ok(self
-            .steps
-            .column(col::TRUE_X)?
-            .is_some_and(|v| v.iter().any(Option::is_some)))
+    pub fn has_trajectory_truth(&self) -> bool {
+        self.steps.iter().any(|r| r.true_x.is_some())
     }
 }
 
@@ -85,125 +95,46 @@ pub(crate) fn add_listed_truth(landmarks: &mut Vec<Landmark>, listed: &[(u64, [f
     }
 }
 
-fn landmarks_from_summary(summary: &Json) -> Result<Vec<Landmark>, ReportError> {
-    let key = keys::summary::LANDMARKS;
-    let Some(items) = summary.array(key)? else {
-        return Ok(Vec::new());
-    };
-    items
+/// The final map as `summary.json` has it: estimates and their distance to the truth, without truth or
+/// covariance.
+fn landmarks_from_summary(summary: &Summary) -> Vec<Landmark> {
+    summary
+        .totals
+        .landmarks
         .iter()
-        .enumerate()
-        .map(|(i, item)| {
-            let field = |name: &str| -> Result<Option<f64>, ReportError> {
-                let at = || format!("{key}[{i}].{name}");
-                match item.get(name).filter(|v| !v.is_null()) {
-                    None => Ok(None),
-                    Some(v) => number(v).map(Some).map_err(|p| summary.error(&at(), p)),
-                }
-            };
-            let required = |name: &str| {
-                field(name)?
-                    .ok_or_else(|| summary.error(&format!("{key}[{i}].{name}"), Problem::Missing))
-            };
-            Ok(Landmark {
-                id: as_id(required(keys::summary::LANDMARK_ID)?)
-                    .ok_or_else(|| summary.error(&format!("{key}[{i}].id"), not_an_id(item)))?,
-                estimate: Some([
-                    required(keys::summary::LANDMARK_X)?,
-                    required(keys::summary::LANDMARK_Y)?,
-                ]),
-                truth: None,
-                cov: None,
-                error_m: field(keys::summary::LANDMARK_ERROR)?,
-            })
+        .map(|l| Landmark {
+            id: l.id,
+            estimate: Some([l.x, l.y]),
+            truth: None,
+            cov: None,
+            error_m: l.error_m,
         })
         .collect()
 }
 
-fn not_an_id(item: &serde_json::Value) -> Problem {
-    Problem::WrongType {
-        expected: "a non-negative integer id",
-        found: item
-            .get(keys::summary::LANDMARK_ID)
-            .map_or_else(String::new, |v| v.to_string()),
-    }
-}
-
-fn as_id(x: f64) -> Option<u64> {
-    (x >= 0.0 && x.fract() == 0.0 && x < 2f64.powi(53)).then_some(x as u64)
-}
-
-pub(crate) fn landmarks_from_csv(table: &Table) -> Result<Vec<Landmark>, ReportError> {
-    use keys::landmarks as k;
-    let ids = table.required(k::ID)?;
-    let get = |c: &str| -> Result<Vec<Option<f64>>, ReportError> {
-        Ok(table.column(c)?.unwrap_or_else(|| vec![None; table.len()]))
-    };
-    let (tx, ty, ex, ey) = (
-        get(k::TRUE_X)?,
-        get(k::TRUE_Y)?,
-        get(k::EST_X)?,
-        get(k::EST_Y)?,
-    );
-    let (cxx, cxy, cyy) = (get(k::COV_XX)?, get(k::COV_XY)?, get(k::COV_YY)?);
-    ids.iter()
-        .enumerate()
-        .map(|(i, &id)| {
-            let id = as_id(id).ok_or_else(|| ReportError::Cell {
-                path: table.path.clone(),
-                line: table.line(i),
-                column: k::ID.to_string(),
-                problem: Problem::WrongType {
-                    expected: "a non-negative integer id",
-                    found: id.to_string(),
-                },
-            })?;
-            let pair = |a: Option<f64>, b: Option<f64>| Some([a?, b?]);
-            let truth = pair(tx[i], ty[i]);
-            let estimate = pair(ex[i], ey[i]);
-            let error_m = truth
-                .zip(estimate)
-                .map(|(t, e)| (t[0] - e[0]).hypot(t[1] - e[1]));
-            Ok(Landmark {
-                id,
-                estimate,
+/// The final map as `landmarks.csv` has it: estimates, truth where known, covariances.
+pub(crate) fn landmarks_from_rows(rows: &[LandmarkRow]) -> Vec<Landmark> {
+    rows.iter()
+        .map(|r| {
+            let truth = r.true_x.zip(r.true_y).map(|(x, y)| [x, y]);
+            let estimate = [r.est_x, r.est_y];
+            Landmark {
+                id: r.id,
+                estimate: Some(estimate),
                 truth,
-                cov: (|| Some([cxx[i]?, cxy[i]?, cyy[i]?]))(),
-                error_m,
-            })
+                cov: Some([r.cov_xx, r.cov_xy, r.cov_yy]),
+                error_m: truth.map(|t| (t[0] - estimate[0]).hypot(t[1] - estimate[1])),
+            }
         })
         .collect()
 }
 
-/// Two-sided χ² interval of a d-dof NEES at the report's confidence, divided by `scale`.
-struct Bounds {
-    cache: BTreeMap<u64, (f64, f64)>,
-}
-
-impl Bounds {
-    fn new() -> Self {
-        Self {
-            cache: BTreeMap::new(),
-        }
-    }
-
-    fn get(&mut self, dof: f64) -> Option<(f64, f64)> {
-        let d = as_id(dof).filter(|&d| d > 0)?;
-        let alpha = 1.0 - CONFIDENCE;
-        Some(
-            *self
-                .cache
-                .entry(d)
-                .or_insert_with(|| match ChiSquared::new(d as f64) {
-                    Ok(chi2) => (
-                        chi2.inverse_cdf(alpha / 2.0),
-                        chi2.inverse_cdf(1.0 - alpha / 2.0),
-                    ),
-                    Err(_) => (f64::NAN, f64::NAN),
-                }),
-        )
+/// The two-sided χ² interval of a `dof`-dof statistic of a single run at the default confidence; none without
+/// dof.
+fn bounds(memo: &mut BoundsMemo, dof: usize) -> Option<(f64, f64)> {
+    (dof > 0)
+        .then(|| memo.get(dof, 1))
         .filter(|(lo, hi)| lo.is_finite() && hi.is_finite())
-    }
 }
 
 /// A NEES/NIS panel of a single run: the value, and its per-step χ² interval as two red lines.
@@ -211,22 +142,22 @@ fn nees_panel(
     title: &str,
     steps: &[f64],
     value: &[Option<f64>],
-    dof: &[Option<f64>],
+    dof: &[usize],
     per_dof: bool,
-    bounds: &mut Bounds,
+    memo: &mut BoundsMemo,
 ) -> Panel {
     let n = value.len();
     let mut lo = vec![None; n];
     let mut hi = vec![None; n];
     let mut v = vec![None; n];
     for i in 0..n {
-        let (Some(x), Some(d)) = (value[i], dof[i]) else {
+        let Some(x) = value[i] else {
             continue;
         };
-        let Some((a, b)) = bounds.get(d) else {
+        let Some((a, b)) = bounds(memo, dof[i]) else {
             continue;
         };
-        let scale = if per_dof { d } else { 1.0 };
+        let scale = if per_dof { dof[i] as f64 } else { 1.0 };
         (v[i], lo[i], hi[i]) = (Some(x / scale), Some(a / scale), Some(b / scale));
     }
     let top_bound = hi.iter().flatten().copied().fold(0.0, f64::max);
@@ -234,7 +165,7 @@ fn nees_panel(
         .max(quantile(v.iter().flatten().copied(), 0.99).unwrap_or(0.0))
         .max(1e-9);
     let range = (0.0, top);
-    let pct = (CONFIDENCE * 100.0).round();
+    let pct = (DEFAULT_CONFIDENCE * 100.0).round();
     let [lower, upper] = bound_lines(
         format!("χ² {pct} % interval"),
         segments(steps, &lo, range),
@@ -268,14 +199,13 @@ fn nees_panel(
 /// Figures of a run, in report order, and notes on what could not be drawn.
 pub fn figures(run: &RunData) -> Result<(Vec<Figure>, Vec<String>), ReportError> {
     let t = &run.steps;
-    let step = t.required(col::STEP)?;
-    let est_x = t.required(col::EST_X)?;
-    let est_y = t.required(col::EST_Y)?;
-    let opt = |c: &str| -> Result<Vec<Option<f64>>, ReportError> {
-        Ok(t.column(c)?.unwrap_or_else(|| vec![None; t.len()]))
-    };
-    let (true_x, true_y) = (opt(col::TRUE_X)?, opt(col::TRUE_Y)?);
-    let has_truth = run.has_trajectory_truth()?;
+    let column =
+        |get: fn(&StepRow) -> Option<f64>| -> Vec<Option<f64>> { t.iter().map(get).collect() };
+    let step: Vec<f64> = t.iter().map(|r| r.step as f64).collect();
+    let est_x: Vec<f64> = t.iter().map(|r| r.est_x).collect();
+    let est_y: Vec<f64> = t.iter().map(|r| r.est_y).collect();
+    let (true_x, true_y) = (column(|r| r.true_x), column(|r| r.true_y));
+    let has_truth = run.has_trajectory_truth();
     let mut figs = Vec::new();
     let mut notes = Vec::new();
 
@@ -314,20 +244,20 @@ pub fn figures(run: &RunData) -> Result<(Vec<Figure>, Vec<String>), ReportError>
     if n_truth == 0 {
         notes.push(format!(
             "The map has no true landmark positions: {} gives only each estimate's distance to the truth, and \
-             scenario.toml lists them only for `layout = \"list\"`. {} (columns {}, {}) should carry them.",
+             {} lists them only for `{} = \"{}\"`. {} (columns {}) should carry them.",
             run.landmarks_from,
-            keys::LANDMARKS,
-            keys::landmarks::TRUE_X,
-            keys::landmarks::TRUE_Y
+            files::SCENARIO,
+            crate::keys::scenario::LAYOUT,
+            crate::keys::scenario::LIST,
+            files::LANDMARKS,
+            LANDMARK_TRUTH_COLUMNS.join(", ")
         ));
     }
     if n_cov == 0 {
         notes.push(format!(
-            "No 95 % ellipses: no result file carries the landmarks' covariances; {} (columns {}, {}, {}) should.",
-            keys::LANDMARKS,
-            keys::landmarks::COV_XX,
-            keys::landmarks::COV_XY,
-            keys::landmarks::COV_YY
+            "No 95 % ellipses: no result file carries the landmarks' covariances; {} (columns {}) should.",
+            files::LANDMARKS,
+            LANDMARK_COVARIANCE_COLUMNS.join(", ")
         ));
     }
     let map = MapPlot {
@@ -369,7 +299,10 @@ pub fn figures(run: &RunData) -> Result<(Vec<Figure>, Vec<String>), ReportError>
     if has_truth {
         paths.push(true_path());
     } else {
-        notes.push("No true trajectory in steps.csv (a data set without ground truth): no errors, no NEES.".into());
+        notes.push(format!(
+            "No true trajectory in {} (a data set without ground truth): no errors, no NEES.",
+            files::STEPS
+        ));
     }
     paths.push(est_path);
     let traj = MapPlot {
@@ -392,7 +325,10 @@ pub fn figures(run: &RunData) -> Result<(Vec<Figure>, Vec<String>), ReportError>
 
     // Errors with ±2σ.
     if has_truth {
-        let heading_error = opt(col::HEADING_ERROR)?;
+        let heading_error = column(|r| r.heading_error);
+        let sigma = |get: fn(&StepRow) -> f64| -> Vec<Option<f64>> {
+            t.iter().map(|r| Some(get(r))).collect()
+        };
         let diff = |est: &[f64], truth: &[Option<f64>]| -> Vec<Option<f64>> {
             est.iter()
                 .zip(truth)
@@ -400,13 +336,13 @@ pub fn figures(run: &RunData) -> Result<(Vec<Figure>, Vec<String>), ReportError>
                 .collect()
         };
         let panels = [
-            ("x error", "m", diff(&est_x, &true_x), opt(col::SIGMA_X)?),
-            ("y error", "m", diff(&est_y, &true_y), opt(col::SIGMA_Y)?),
+            ("x error", "m", diff(&est_x, &true_x), sigma(|r| r.sigma_x)),
+            ("y error", "m", diff(&est_y, &true_y), sigma(|r| r.sigma_y)),
             (
                 "heading error",
                 "rad",
                 heading_error,
-                opt(col::SIGMA_THETA)?,
+                sigma(|r| r.sigma_theta),
             ),
         ]
         .into_iter()
@@ -415,8 +351,11 @@ pub fn figures(run: &RunData) -> Result<(Vec<Figure>, Vec<String>), ReportError>
         figs.push(render(
             "pose_error",
             "Pose error",
-            "Estimate minus truth (heading wrapped to (−π, π]) with the filter's ±2σ band (σ from steps.csv). \
-             Values beyond the axes are clipped to them.",
+            format!(
+                "Estimate minus truth (heading wrapped to (−π, π]) with the filter's ±2σ band (σ from {}). \
+                 Values beyond the axes are clipped to them.",
+                files::STEPS
+            ),
             &Panels {
                 x_label: "step".into(),
                 x_range: x_range(&step),
@@ -426,37 +365,44 @@ pub fn figures(run: &RunData) -> Result<(Vec<Figure>, Vec<String>), ReportError>
     }
 
     // Consistency.
-    let mut bounds = Bounds::new();
-    let three = vec![Some(3.0); t.len()];
-    let two = vec![Some(2.0); t.len()];
+    let mut memo = BoundsMemo::new(DEFAULT_CONFIDENCE);
+    let dof = |get: fn(&StepRow) -> usize| -> Vec<usize> { t.iter().map(get).collect() };
     let candidates = [
-        ("pose NEES (3 dof)", opt(col::POSE_NEES)?, three, false),
+        (
+            "pose NEES (3 dof)",
+            column(|r| r.pose_nees),
+            vec![3; t.len()],
+            false,
+        ),
         (
             "position NEES (2 dof)",
-            opt(col::POSITION_NEES)?,
-            two,
+            column(|r| r.position_nees),
+            vec![2; t.len()],
             false,
         ),
         (
             "map NEES per dof",
-            opt(col::MAP_NEES)?,
-            opt(col::MAP_DOF)?,
+            column(|r| r.map_nees),
+            dof(|r| r.map_dof),
             true,
         ),
         (
             "NIS per dof (all observations of a step stacked)",
-            opt(col::NIS)?,
-            opt(col::NIS_DOF)?,
+            column(|r| r.nis),
+            dof(|r| r.nis_dof),
             true,
         ),
     ];
     let mut panels = Vec::new();
     for (title, value, dof, per_dof) in candidates {
         if value.iter().any(Option::is_some) {
-            panels.push(nees_panel(title, &step, &value, &dof, per_dof, &mut bounds));
+            panels.push(nees_panel(title, &step, &value, &dof, per_dof, &mut memo));
         } else if has_truth || per_dof {
             // Without a true trajectory there is no pose NEES; the note above says so once.
-            notes.push(format!("No {title} in steps.csv: that panel is left out."));
+            notes.push(format!(
+                "No {title} in {}: that panel is left out.",
+                files::STEPS
+            ));
         }
     }
     if !panels.is_empty() {
@@ -466,8 +412,8 @@ pub fn figures(run: &RunData) -> Result<(Vec<Figure>, Vec<String>), ReportError>
             format!(
                 "Per step, against the two-sided χ² {} % interval of its dof (red). A single run has no verdict; \
                  about {:.0} % of the steps should fall outside by chance. Values above the top are clipped.",
-                (CONFIDENCE * 100.0).round(),
-                (1.0 - CONFIDENCE) * 100.0
+                (DEFAULT_CONFIDENCE * 100.0).round(),
+                (1.0 - DEFAULT_CONFIDENCE) * 100.0
             ),
             &Panels {
                 x_label: "step".into(),
@@ -521,32 +467,32 @@ mod tests {
 
     #[test]
     fn single_run_bounds_are_the_two_sided_95_percent_chi2_quantiles() {
-        let mut b = Bounds::new();
+        let mut memo = BoundsMemo::new(DEFAULT_CONFIDENCE);
         // Tables of the χ² distribution: 3 dof 0.216 / 9.348, 2 dof 0.0506 / 7.378, 10 dof 3.247 / 20.483.
         for (dof, lo, hi) in [
-            (3.0, 0.2158, 9.3484),
-            (2.0, 0.05064, 7.3778),
-            (10.0, 3.2470, 20.4832),
+            (3, 0.2158, 9.3484),
+            (2, 0.05064, 7.3778),
+            (10, 3.2470, 20.4832),
         ] {
-            let (a, c) = b.get(dof).unwrap();
+            let (a, c) = bounds(&mut memo, dof).unwrap();
             assert!(
                 (a - lo).abs() < 1e-3 * lo && (c - hi).abs() < 1e-4 * hi,
                 "{dof}: ({a}, {c})"
             );
         }
-        assert_eq!(b.get(0.0), None, "no dof, no bound");
-        assert_eq!(b.get(2.5), None, "dof is a count");
+        assert_eq!(bounds(&mut memo, 0), None, "no dof, no bound");
     }
 
     #[test]
     fn a_panel_divides_by_the_dof_only_when_asked() {
         let steps = [1.0, 2.0];
         let value = [Some(4.0), Some(8.0)];
-        let dof = [Some(2.0), Some(4.0)];
-        let p = nees_panel("t", &steps, &value, &dof, true, &mut Bounds::new());
+        let dof = [2, 4];
+        let memo = || BoundsMemo::new(DEFAULT_CONFIDENCE);
+        let p = nees_panel("t", &steps, &value, &dof, true, &mut memo());
         let run = &p.lines[2].segments[0];
         assert_eq!(run, &vec![(1.0, 2.0), (2.0, 2.0)]);
-        let p = nees_panel("t", &steps, &value, &dof, false, &mut Bounds::new());
+        let p = nees_panel("t", &steps, &value, &dof, false, &mut memo());
         assert_eq!(&p.lines[2].segments[0], &vec![(1.0, 4.0), (2.0, 8.0)]);
     }
 }

@@ -383,11 +383,11 @@ fn a_malformed_file_is_an_error_naming_the_file_and_where() {
             "run_square",
             "summary.json",
             Box::new(|t: String| Some(t.replacen("\"x\": ", "\"x\": \"east\", \"was\": ", 1))),
+            // A key of the flattened totals: named, and placed, all the same.
             &[
                 "summary.json",
-                "`landmarks[0].x`",
-                "expected a number",
-                "\"east\"",
+                "key `landmarks[0].x`",
+                "invalid type: string \"east\", expected f64 at line 34",
             ],
         ),
         (
@@ -411,7 +411,7 @@ fn a_malformed_file_is_an_error_naming_the_file_and_where() {
             "run_square",
             "steps.csv",
             Box::new(|t: String| Some(t.replacen("est_x", "estimate_x", 1))),
-            &["steps.csv", "column `est_x` is missing"],
+            &["steps.csv:2: record 1: missing field `est_x`"],
         ),
         (
             "run_square",
@@ -469,14 +469,14 @@ fn a_malformed_file_is_an_error_naming_the_file_and_where() {
             &[
                 "landmarks.csv:2",
                 "column `id`",
-                "a non-negative integer id",
+                "expected a non-negative integer, found `-1`",
             ],
         ),
         (
             "run_square",
             "timing.json",
             Box::new(|_| Some("[1, 2]".into())),
-            &["timing.json", "expected an object"],
+            &["timing.json", "expected struct TimingReport"],
         ),
         (
             "compare_square",
@@ -490,9 +490,8 @@ fn a_malformed_file_is_an_error_naming_the_file_and_where() {
             Box::new(|t: String| Some(t.replacen("\"filter\": \"fej\"", "\"filter\": 7", 1))),
             &[
                 "compare.json",
-                "`rows[1].filter`",
-                "a filter name",
-                "found `7`",
+                "key `rows[1].filter`",
+                "invalid type: integer `7`, expected a string",
             ],
         ),
         (
@@ -516,13 +515,13 @@ fn a_malformed_file_is_an_error_naming_the_file_and_where() {
             Box::new(|t: String| {
                 Some(t.replacen("\"pose_anees\": ", "\"pose_anees\": \"big\", \"x\": ", 1))
             }),
-            &["compare.json", "`rows[0].pose_anees`", "expected a number"],
+            &["compare.json", "key `rows[0].pose_anees`", "expected f64"],
         ),
         (
             "compare_square",
             "compare_steps_fej.csv",
             Box::new(|t: String| Some(t.replacen("step,runs,", "step,run_count,", 1))),
-            &["compare_steps_fej.csv", "column `runs` is missing"],
+            &["compare_steps_fej.csv:2: record 1: missing field `runs`"],
         ),
         (
             "compare_square",
@@ -852,4 +851,157 @@ fn a_legend_too_long_for_one_row_wraps_above_the_chart_instead_of_covering_the_t
     distinct.dedup();
     assert!(distinct.len() >= 2, "one row only: {rows:?}");
     assert!(rows.iter().all(|y| (y - 16.0) % 32.0 == 0.0), "{rows:?}");
+}
+
+/// A run's summary as its writer makes it: the results crate's type, serialised by serde.
+fn written_summary() -> ekfslam_results::run::Summary {
+    use ekfslam_results::run::{FrameScores, LandmarkResult, Summary, Totals};
+    Summary {
+        scenario: "typed_square".into(),
+        seed: 3595544800446187243,
+        source: "simulation".into(),
+        totals: Totals {
+            steps: 3,
+            pose_rmse_m: Some(0.0125),
+            heading_rmse_rad: None,
+            landmark_mae_m: None,
+            landmark_rmse_m: Some(0.5),
+            landmarks_mapped: 2,
+            final_pose: [0.2, 0.0, 0.0],
+            final_pose_nees: Some(2.5),
+            mean_pose_nees: Some(3.25),
+            median_pose_nees: None,
+            mean_nis_per_observation: None,
+            median_nis_per_observation: None,
+            observations_used: 4,
+            landmarks_initialised: 2,
+            observations_rejected: 1,
+            bumps: 0,
+            waypoints_given_up: 0,
+            map_nees_failures: 0,
+            nis_failures: 0,
+            landmarks: vec![
+                LandmarkResult {
+                    id: 7,
+                    x: 1.5,
+                    y: -0.25,
+                    error_m: Some(0.125),
+                },
+                LandmarkResult {
+                    id: 2,
+                    x: -1.0,
+                    y: 0.75,
+                    error_m: None,
+                },
+            ],
+            frame: FrameScores {
+                landmark_rmse_aligned_m: None,
+                landmark_alignment_rotation_deg: None,
+                landmark_alignment_translation_m: None,
+                ate_m: None,
+                ate_aligned_m: None,
+                ate_alignment_rotation_deg: None,
+                label_check: None,
+            },
+            landmark_report: Vec::new(),
+            association: None,
+        },
+        dataset_notes: vec!["a note of the reader".into()],
+        warnings: Vec::new(),
+        version: "0.0.0-test".into(),
+    }
+}
+
+#[test]
+fn a_run_folder_written_with_the_writers_types_is_read_back_and_reported() {
+    use ekfslam_results::{files, run::StepRow};
+    let (_tmp, dir) = fixture("run_square");
+    for file in [files::SUMMARY, files::STEPS, files::TIMING] {
+        std::fs::remove_file(dir.join(file)).unwrap();
+    }
+    let summary = serde_json::to_string_pretty(&written_summary()).unwrap();
+    std::fs::write(dir.join(files::SUMMARY), summary).unwrap();
+    let mut steps = csv::Writer::from_path(dir.join(files::STEPS)).unwrap();
+    for step in 1..=3u32 {
+        let x = 0.1 * f64::from(step);
+        steps
+            .serialize(StepRow {
+                step: step.into(),
+                time: 0.1 * f64::from(step),
+                true_x: Some(x),
+                true_y: Some(0.0),
+                true_theta: Some(0.0),
+                est_x: x + 0.01,
+                est_y: 0.005,
+                sigma_x: 0.02,
+                sigma_y: 0.02,
+                sigma_theta: 0.01,
+                heading_error: Some(0.001),
+                pose_nees: Some(2.0 + f64::from(step)),
+                position_nees: Some(1.5),
+                ..StepRow::default()
+            })
+            .unwrap();
+    }
+    steps.flush().unwrap();
+    drop(steps);
+
+    write_report(&dir).unwrap();
+    let html = read(&dir.join(REPORT_HTML));
+    assert!(html.contains("<title>ekfslam report: typed_square</title>"));
+    for row in [
+        "<tr><td>seed</td><td>3595544800446187243</td></tr>",
+        "<tr><td>steps</td><td>3</td></tr>",
+        "<tr><td>position RMSE</td><td>0.0125 m</td></tr>",
+        "<tr><td>heading RMSE</td><td>—</td></tr>",
+        "<tr><td>landmarks mapped</td><td>2</td></tr>",
+        "<tr><td>mean pose NEES (3 dof)</td><td>3.25</td></tr>",
+        "<tr><td>7</td><td>1.5</td><td>-0.25</td><td>0.125</td></tr>",
+        "<li><code>a note of the reader</code></li>",
+        "No timing.json in the folder: no timing.",
+    ] {
+        assert!(html.contains(row), "no `{row}` in the page");
+    }
+    // A dot per landmark of the summary and the legend's.
+    let svg = figure(&dir, "map");
+    assert_eq!(elements(&svg, "circle", &[&fill(ESTIMATE)]).len(), 2 + 1);
+    assert!(figure(&dir, "consistency").contains("pose NEES (3 dof)"));
+}
+
+#[test]
+fn a_result_file_without_a_required_field_is_an_error_naming_the_file_and_the_field() {
+    let without = |key: &'static str| {
+        move |t: String| {
+            let mut v: serde_json::Value = serde_json::from_str(&t).unwrap();
+            assert!(v.as_object_mut().unwrap().remove(key).is_some(), "{key}");
+            Some(serde_json::to_string_pretty(&v).unwrap())
+        }
+    };
+    let (_, msg) = error_after("mc_square", "mc_summary.json", without("quantiles"));
+    assert!(
+        msg.contains("mc_summary.json: missing field `quantiles` at line"),
+        "{msg}"
+    );
+    // A field of the totals flattened into the summary.
+    let (_, msg) = error_after("run_square", "summary.json", without("map_nees_failures"));
+    assert!(
+        msg.contains("summary.json: missing field `map_nees_failures`"),
+        "{msg}"
+    );
+    let (_, msg) = error_after("run_square", "timing.json", without("wall_s"));
+    assert!(msg.contains("timing.json: missing field `wall_s`"), "{msg}");
+    let (_, msg) = error_after("compare_square", "compare.json", |t| {
+        Some(t.replacen("\"runs_with_bumps\": ", "\"bumped_runs\": ", 1))
+    });
+    assert!(
+        msg.contains("compare.json: key `rows[0]`: missing field `runs_with_bumps`"),
+        "{msg}"
+    );
+    let (_, msg) = error_after("mc_square", "mc_steps.csv", |t| {
+        Some(t.replacen(",pose_dof,", ",pose_degrees,", 1))
+    });
+    assert!(
+        msg.contains("mc_steps.csv:2: record 1: missing field `pose_dof`"),
+        "{msg}"
+    );
 }

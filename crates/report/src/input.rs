@@ -77,13 +77,7 @@ pub fn read_json_optional<T: DeserializeOwned>(path: &Path) -> Result<Option<T>,
 
 /// The rows of a CSV result file, at least one.
 pub fn read_rows<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>, ReportError> {
-    let rows = rows_of(path, &read_text(path)?)?;
-    if rows.is_empty() {
-        return Err(ReportError::NoRows {
-            path: path.to_path_buf(),
-        });
-    }
-    Ok(rows)
+    rows_of(path, &read_text(path)?)
 }
 
 /// The rows of a CSV file that may be empty: a writer given no rows writes no header either (a map without
@@ -93,13 +87,7 @@ pub fn read_rows_unless_empty<T: DeserializeOwned>(path: &Path) -> Result<Vec<T>
     if text.trim().is_empty() {
         return Ok(Vec::new());
     }
-    let rows = rows_of(path, &text)?;
-    if rows.is_empty() {
-        return Err(ReportError::NoRows {
-            path: path.to_path_buf(),
-        });
-    }
-    Ok(rows)
+    rows_of(path, &text)
 }
 
 fn rows_of<T: DeserializeOwned>(path: &Path, text: &str) -> Result<Vec<T>, ReportError> {
@@ -126,6 +114,11 @@ fn rows_of<T: DeserializeOwned>(path: &Path, text: &str) -> Result<Vec<T>, Repor
                 .deserialize(Some(&header))
                 .map_err(|e| at.error(&e))?,
         );
+    }
+    if rows.is_empty() {
+        return Err(ReportError::NoRows {
+            path: path.to_path_buf(),
+        });
     }
     Ok(rows)
 }

@@ -760,6 +760,20 @@ fn a_filter_that_mapped_nothing_gets_an_empty_map_not_an_error() {
     assert!(read(&dir.join(REPORT_HTML)).contains("fej: 0 estimated landmarks"));
 }
 
+#[test]
+fn a_run_that_mapped_nothing_gets_an_empty_map_not_an_error() {
+    let (_tmp, dir) = fixture("run_square_landmarks");
+    // What the run writes for a map without landmarks: no rows, and so no header either.
+    std::fs::write(dir.join("landmarks.csv"), "").unwrap();
+    write_report(&dir).unwrap();
+    let svg = figure(&dir, "map");
+    assert!(elements(&svg, "circle", &[&fill(ESTIMATE)]).is_empty());
+    assert!(
+        read(&dir.join(REPORT_HTML))
+            .contains("<p>0 landmarks, from <code>landmarks.csv</code>.</p>")
+    );
+}
+
 /// Sets the `runs` column of the last `n` rows of a steps file to `runs`.
 fn fewer_runs_at_the_end(path: &Path, n: usize, runs: &str) {
     let text = read(path);

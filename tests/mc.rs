@@ -1,7 +1,7 @@
 //! Monte-Carlo consistency through the real binary: the exact (linear-Gaussian) case passes, an overconfident and an
 //! over-pessimistic filter are caught, and the result does not depend on the thread count.
 
-use ekfslam_harness::ekf::nees::average_bounds;
+use ekfslam_eval::chi2::average_bounds;
 
 use crate::util::*;
 

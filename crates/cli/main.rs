@@ -151,7 +151,7 @@ struct StudyArgs {
     #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=mc::MAX_THREADS as u64))]
     threads: Option<usize>,
     /// Confidence of the two-sided χ² bounds, in (0.5, 1).
-    #[arg(long, default_value_t = 0.95)]
+    #[arg(long, default_value_t = ekfslam_eval::chi2::DEFAULT_CONFIDENCE)]
     confidence: f64,
 }
 

@@ -1,4 +1,4 @@
-//! Consistency statistics: NEES of estimates against a truth the caller supplies, and chi-square bounds.
+//! Consistency statistics: NEES and NIS of estimates against a truth the caller supplies, and chi-square quantiles.
 //!
 //! NEES `e^T P^-1 e` (Bar-Shalom, Li, Kirubarajan 2001, sec. 5.4) is chi-square with `dim e` dof for a
 //! consistent filter; heading errors are wrapped. `P^-1` is applied through a Cholesky factor, so a singular
@@ -149,19 +149,4 @@ pub fn chi2_quantile(dof: Real, p: Real) -> Real {
         Ok(chi2) if dof.is_finite() => chi2.inverse_cdf(p),
         _ => Real::NAN,
     }
-}
-
-/// Two-sided bounds of the average of M chi^2 statistics summing to D dof: [chi2_D(a/2)/M, chi2_D(1-a/2)/M],
-/// a = 1-confidence. For M runs of a 3-dof pose NEES, `total_dof = 3 M`. NaN bounds for `runs = 0` or a
-/// confidence outside `(0, 1)`.
-pub fn average_bounds(total_dof: Real, runs: usize, confidence: Real) -> (Real, Real) {
-    if runs == 0 || !(confidence > 0.0 && confidence < 1.0) {
-        return (Real::NAN, Real::NAN);
-    }
-    let alpha = 1.0 - confidence;
-    let m = runs as Real;
-    (
-        chi2_quantile(total_dof, alpha / 2.0) / m,
-        chi2_quantile(total_dof, 1.0 - alpha / 2.0) / m,
-    )
 }

@@ -1,30 +1,11 @@
-//! NEES statistics, and chi-square bounds against tabulated chi-square quantiles.
+//! NEES statistics, and chi-square quantiles against tabulated values (the bounds of averages are `ekfslam-eval`'s).
 
 use std::f64::consts::PI;
 
 use ekfslam_ekf::nees::{
-    average_bounds, chi2_quantile, landmark_nees, map_nees, pose_nees, position_nees, state_nees,
+    chi2_quantile, landmark_nees, map_nees, pose_nees, position_nees, state_nees,
 };
 use ekfslam_ekf::{DMatrix, DVector, FilterError, Matrix2, Matrix3, Vector2, Vector3};
-
-fn assert_bounds(got: (f64, f64), expected: (f64, f64), digits: i32) {
-    let tol = 0.5 * 10f64.powi(-digits) + 1e-12;
-    assert!(
-        (got.0 - expected.0).abs() <= tol && (got.1 - expected.1).abs() <= tol,
-        "{got:?} vs {expected:?} to {digits} digits"
-    );
-}
-
-#[test]
-fn average_bounds_reproduce_tabulated_quantiles() {
-    // pose NEES, 3 dof, 95 %: [chi2_{3M}(0.025)/M, chi2_{3M}(0.975)/M]
-    assert_bounds(average_bounds(3.0, 1, 0.95), (0.216, 9.348), 3);
-    assert_bounds(average_bounds(75.0, 25, 0.95), (2.12, 4.03), 2);
-    assert_bounds(average_bounds(150.0, 50, 0.95), (2.36, 3.72), 2);
-    assert_bounds(average_bounds(300.0, 100, 0.95), (2.54, 3.50), 2);
-    // NIS of one 2-dof observation over 50 runs
-    assert_bounds(average_bounds(100.0, 50, 0.95), (1.48, 2.59), 2);
-}
 
 #[test]
 fn chi2_quantiles_and_bad_arguments() {
@@ -33,8 +14,6 @@ fn chi2_quantiles_and_bad_arguments() {
     assert!(chi2_quantile(0.0, 0.5).is_nan());
     assert!(chi2_quantile(2.0, 1.5).is_nan());
     assert!(chi2_quantile(f64::NAN, 0.5).is_nan());
-    assert!(average_bounds(3.0, 0, 0.95).0.is_nan());
-    assert!(average_bounds(3.0, 1, 1.0).1.is_nan());
 }
 
 #[test]

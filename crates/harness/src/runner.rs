@@ -14,6 +14,7 @@ use crate::filter::{FilterFactory, FilterStart};
 use crate::metrics::{Flags, Metrics, RunMetrics, StepRow};
 use crate::source::{Sighting, Source, StepInput};
 use ekfslam_eval::association::{Label, Verdict};
+use ekfslam_eval::chi2;
 
 /// Errors of a run.
 #[derive(Debug, thiserror::Error)]
@@ -225,7 +226,7 @@ impl Chi2Bounds {
     fn of(&mut self, dof: usize) -> (f64, f64) {
         *(self.0)
             .entry(dof)
-            .or_insert_with(|| ekf::nees::average_bounds(dof as f64, 1, 0.95))
+            .or_insert_with(|| chi2::average_bounds(dof as f64, 1, chi2::DEFAULT_CONFIDENCE))
     }
 }
 

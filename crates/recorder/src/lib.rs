@@ -22,7 +22,7 @@ pub use emit::{FLUSH_BYTES, FLUSH_STEPS};
 pub use error::RecorderError;
 pub use geometry::ELLIPSE_SCALE_95;
 pub use recorder::Recorder;
-pub use sink::{Sink, find_viewer};
+pub use sink::{Sink, find_viewer, partial_path};
 pub use style::{correlation_color, correlation_image};
 
 /// The scalar type of all plain data handed to the recorder.

@@ -43,7 +43,7 @@ fn is_executable(path: &Path) -> bool {
 
 /// The temporary name a `Save` recording is written under, beside the final path: `NAME.PID.partial`, so that two
 /// processes saving to one path never write into one file (the last rename wins, and each file is whole).
-pub(crate) fn partial_path(path: &Path) -> Result<PathBuf, RecorderError> {
+pub fn partial_path(path: &Path) -> Result<PathBuf, RecorderError> {
     if std::fs::metadata(path).is_ok_and(|m| !m.is_file()) {
         return Err(RecorderError::NotARegularFile {
             path: path.to_owned(),

@@ -75,12 +75,17 @@ pub fn run(
         }
     }
     let started = std::time::Instant::now();
-    let mut _partial = None;
+    // Registered before the recorder creates it, so that a signal arriving in between still removes it.
+    let _partial = match &sink {
+        Some(rec::Sink::Save(path)) => rec::partial_path(path)
+            .ok()
+            .map(|p| output::register_partial(&p)),
+        _ => None,
+    };
     let mut recorder = match &sink {
         Some(sink) => {
             let r =
                 rec::Recorder::open("ekfslam", &format!("{}-seed{}", cfg.name, cfg.seed), sink)?;
-            _partial = r.partial_path().map(output::register_partial);
             r.set_recording_name(&format!(
                 "{} · seed {} · {}",
                 cfg.name,

@@ -1,8 +1,7 @@
 //! What the runs of a study, or of a slice of it, leave: the per-step accumulators and the study's totals, with
 //! exact sums, so that slices merge into the whole study bit for bit.
 
-use ekfslam_ekf as ekf;
-use ekfslam_eval::verdict;
+use ekfslam_eval::{chi2, verdict};
 use ekfslam_harness::VERSION;
 use ekfslam_scenario::RunConfig;
 use serde::{Deserialize, Serialize};
@@ -184,8 +183,7 @@ fn summarise(
     let rms = |(sum, n): &(ExactSum, usize)| (*n > 0).then(|| (sum.value() / *n as f64).sqrt());
     let ([ax, ay], n) = &totals.landmark_abs;
     let mae = (*n > 0).then(|| [ax.value() / *n as f64, ay.value() / *n as f64]);
-    let (lo, hi) =
-        ekf::nees::average_bounds(3.0 * req.runs as f64, req.runs.max(1), req.confidence);
+    let (lo, hi) = chi2::average_bounds(3.0 * req.runs as f64, req.runs.max(1), req.confidence);
     McSummary {
         scenario: s.name.clone(),
         runs: req.runs,

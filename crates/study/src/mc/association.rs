@@ -7,6 +7,7 @@ use super::exact::ExactSum;
 use super::judge::judge;
 use super::statistic::Statistic;
 use super::steps::{self, QuantileMode};
+use super::study::DEFAULT_CONFIDENCE;
 use super::summary::{McAssociation, StatSummary};
 use super::trace::RunTrace;
 
@@ -79,7 +80,9 @@ impl AssociationStudy {
         self.without_spurious += usize::from(a.spurious_confirmed == 0);
         self.with_duplicates += usize::from(a.duplicate_landmarks > 0);
         if a.pairings_wrong == 0 {
-            let (mode, confidence) = self.setup.unwrap_or((QuantileMode::Exact, 0.95));
+            let (mode, confidence) = self
+                .setup
+                .unwrap_or((QuantileMode::Exact, DEFAULT_CONFIDENCE));
             let (steps, averages) = self
                 .clean
                 .get_or_insert_with(|| (steps::StepAccumulator::new(mode, confidence), Vec::new()));

@@ -19,7 +19,7 @@
 
 use std::collections::HashMap;
 
-use ekfslam_ekf as ekf;
+use ekfslam_eval::chi2;
 pub use ekfslam_results::mc::{McStepRow, QuantileMode};
 use serde::{Deserialize, Serialize};
 use sketches_ddsketch::{Config as SketchConfig, DDSketch};
@@ -254,7 +254,7 @@ impl StepAccumulator {
                 }
                 let (lo, hi) = *bounds
                     .entry((c.dof, c.runs))
-                    .or_insert_with(|| ekf::nees::average_bounds(c.dof as f64, c.runs, confidence));
+                    .or_insert_with(|| chi2::average_bounds(c.dof as f64, c.runs, confidence));
                 StepStat {
                     runs: c.runs,
                     missing: c.missing,

@@ -84,8 +84,7 @@ pub fn run_seed(base: u64, index: usize) -> u64 {
     (z ^ (z >> 31)) >> 1
 }
 
-/// The confidence of a study's bounds and verdict unless told otherwise (`--confidence`).
-pub const DEFAULT_CONFIDENCE: f64 = 0.95;
+pub use ekfslam_eval::chi2::DEFAULT_CONFIDENCE;
 
 /// The size and the judgement of a study: `--runs`, `--threads`, `--confidence`.
 #[derive(Clone, Copy, Debug, PartialEq)]

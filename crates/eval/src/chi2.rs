@@ -1,5 +1,5 @@
 //! χ² bounds of NEES and NIS, in one place: the default confidence, the two-sided bounds of an average of M
-//! statistics, and a memo of those bounds.
+//! statistics, a memo of those bounds, and upper-tail quantiles at levels far below what `inverse_cdf` resolves.
 //!
 //! Under consistency the sum of M independent χ² statistics with D degrees of freedom in all is χ²_D, so their
 //! average lies in `[χ²_D(α/2)/M, χ²_D(1−α/2)/M]` with probability 1 − α (Bar-Shalom, Li and Kirubarajan 2001,
@@ -8,6 +8,7 @@
 use std::collections::HashMap;
 
 use statrs::distribution::{ChiSquared, ContinuousCDF};
+use statrs::function::gamma::checked_gamma_ur;
 
 /// The confidence of every χ² bound and of the Monte-Carlo verdict unless the user asks for another:
 /// two-sided 95 %.
@@ -72,6 +73,36 @@ impl BoundsMemo {
             .entry((total_dof, runs))
             .or_insert_with(|| average_bounds(total_dof as f64, runs, confidence))
     }
+}
+
+/// The x with P(χ²_dof > x) = `tail`, for the tiny tails of a Bonferroni threshold (1e-9 and below), where
+/// `inverse_cdf(1 − tail)` cannot work (1 − 1e-17 is 1 in f64). Found by bisection on the upper regularised
+/// incomplete gamma function Q(dof/2, x/2), which is computed directly, not as 1 − P, above the mean. `None` when
+/// `dof` is 0 or `tail` is outside (0, 1).
+pub(crate) fn upper_quantile(dof: usize, tail: f64) -> Option<f64> {
+    if dof == 0 || !(tail > 0.0 && tail < 1.0) {
+        return None;
+    }
+    let k = dof as f64 / 2.0;
+    let survival = |x: f64| checked_gamma_ur(k, x / 2.0).unwrap_or(f64::NAN);
+    let (mut lo, mut hi) = (0.0, dof as f64 + 1.0);
+    while survival(hi) > tail {
+        lo = hi;
+        hi *= 2.0;
+        if !hi.is_finite() {
+            return None;
+        }
+    }
+    // Q is decreasing in x: keep Q(lo) > tail ≥ Q(hi) until the bracket is at rounding level.
+    while hi - lo > 1e-13 * hi {
+        let mid = 0.5 * (lo + hi);
+        if survival(mid) > tail {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(hi)
 }
 
 #[cfg(test)]
@@ -167,5 +198,28 @@ mod tests {
             }
         }
         assert_eq!(memo.confidence(), 0.99);
+    }
+
+    #[test]
+    fn upper_quantiles_at_tiny_tails() {
+        // χ²_2 has Q(x) = e^{−x/2} exactly, so its quantile is −2 ln(tail).
+        for tail in [0.5, 1e-3, 1e-9, 1e-15, 1e-30] {
+            let x = upper_quantile(2, tail).unwrap();
+            let exact = -2.0 * f64::ln(tail);
+            assert!((x - exact).abs() < 1e-9 * exact, "{tail}: {x} vs {exact}");
+        }
+        // At a moderate tail it agrees with statrs's inverse CDF.
+        for dof in [1, 3, 6, 40, 400] {
+            let x = upper_quantile(dof, 0.025).unwrap();
+            let expected = quantile(dof as f64, 0.975);
+            assert!(
+                (x - expected).abs() < 1e-9 * expected,
+                "{dof}: {x} vs {expected}"
+            );
+        }
+        assert_eq!(upper_quantile(0, 0.1), None);
+        assert_eq!(upper_quantile(3, 0.0), None);
+        assert_eq!(upper_quantile(3, 1.0), None);
+        assert_eq!(upper_quantile(3, f64::NAN), None);
     }
 }

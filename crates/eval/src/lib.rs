@@ -17,8 +17,11 @@
 //!   α1…α6 by maximum likelihood (per step, or over windows with the ground truth's jitter fitted beside
 //!   them), an additive R, the range-bearing sensor noise (robust), and the sensor floor.
 //! - [`chi2`] — the default confidence and the χ² bounds of an average of M NEES or NIS statistics.
-//! - [`verdict`] — the Monte-Carlo verdict: a Student-t test of the per-run time averages of NEES/dof across
-//!   runs, Bonferroni over the statistics judged together.
+//! - [`verdict`] — the Monte-Carlo verdict: each run of a statistic followed step by step into a small sample
+//!   (time and window averages, variance bound, divergence), then five tests of the M samples sharing the level
+//!   (a skewness-corrected t test of the mean, Chernoff bounds on the mean and the spread that hold whatever the
+//!   correlation between steps, divergence, drift over windows), Bonferroni over the statistics judged together,
+//!   and inconclusive where the study is too small to see a 30 % error.
 //! - [`wrap_angle`] — the angle wrap to (−π, π], bit-identical to the filter's.
 //!
 //! Every function validates its input and returns an [`EvalError`] naming what is wrong, never panics.

@@ -106,7 +106,10 @@ impl StudyDesign {
 
     /// The window (0-based) of `step` (1 ≤ step ≤ K): window w holds the steps s with ⌊(s − 1)·W/K⌋ = w.
     pub(super) fn window_of(&self, step: u64) -> usize {
-        ((u128::from(step - 1) * WINDOWS as u128) / u128::from(self.steps)) as usize
+        match (step - 1).checked_mul(WINDOWS as u64) {
+            Some(scaled) => (scaled / self.steps) as usize,
+            None => ((u128::from(step - 1) * WINDOWS as u128) / u128::from(self.steps)) as usize,
+        }
     }
 
     /// The first and last step of window `w` (0-based): ⌈wK/W⌉ + 1 and ⌈(w + 1)K/W⌉. Empty (first > last)

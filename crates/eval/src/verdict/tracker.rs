@@ -46,6 +46,8 @@ pub struct RunTracker {
     streak_start: u64,
     longest_streak: u64,
     diverged_from_step: Option<u64>,
+    /// The last dof pushed, with its √(2/dof) and divergence threshold: consecutive steps mostly share them.
+    last_dof: Option<(usize, f64, f64)>,
 }
 
 impl RunTracker {
@@ -63,6 +65,7 @@ impl RunTracker {
             streak_start: 0,
             longest_streak: 0,
             diverged_from_step: None,
+            last_dof: None,
         }
     }
 
@@ -91,19 +94,27 @@ impl RunTracker {
                 valid: "at least 0",
             });
         }
-        let Some(threshold) = self.design.threshold(dof) else {
-            return Err(EvalError::InvalidParameter {
-                name: "dof",
-                value: dof as f64,
-                valid: "at least 1",
-            });
+        let (sd, threshold) = match self.last_dof {
+            Some((d, sd, threshold)) if d == dof => (sd, threshold),
+            _ => {
+                let Some(threshold) = self.design.threshold(dof) else {
+                    return Err(EvalError::InvalidParameter {
+                        name: "dof",
+                        value: dof as f64,
+                        valid: "at least 1",
+                    });
+                };
+                let sd = (2.0 / dof as f64).sqrt();
+                self.last_dof = Some((dof, sd, threshold));
+                (sd, threshold)
+            }
         };
         // The same division as the harness's per-run averages, so that the time average is their bits.
         let per_dof = value / dof as f64;
         self.last_step = step;
         self.values += 1;
         self.sum += per_dof;
-        self.sum_sd += (2.0 / dof as f64).sqrt();
+        self.sum_sd += sd;
         self.min_dof = self.min_dof.min(dof);
         let window = &mut self.window_sums[self.design.window_of(step)];
         window.0 += 1;

@@ -114,7 +114,7 @@ impl StudyDesign {
 
     /// The first and last step of window `w` (0-based): ⌈wK/W⌉ + 1 and ⌈(w + 1)K/W⌉. Empty (first > last)
     /// when the study has fewer steps than windows.
-    pub fn window_steps(&self, w: usize) -> (u64, u64) {
+    pub(super) fn window_steps(&self, w: usize) -> (u64, u64) {
         let edge = |w: usize| (u128::from(self.steps) * w as u128).div_ceil(WINDOWS as u128) as u64;
         (edge(w) + 1, edge(w + 1))
     }

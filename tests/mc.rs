@@ -54,26 +54,46 @@ fn sizes() -> (usize, u64) {
     if full() { (100, 250) } else { (30, 120) }
 }
 
+/// In the exact case no test may find an error. The position NEES carries little evidence here (the absolute
+/// position is unobservable, so a run's error barely changes: each run is nearly one sample of it), so it may be
+/// `inconclusive`, and then it names the runs it would take; the NIS and the map NEES have the power to be
+/// `consistent`.
 #[test]
 fn the_exact_linear_gaussian_case_is_consistent() {
     let dir = tmp();
     let (runs, steps) = sizes();
     let s = mc(dir.path(), "exact", "", runs, steps, 2);
-    for st in ["position_nees", "map_nees", "nis"] {
-        assert_eq!(verdict_of(&s, st), "consistent", "{st}: {s:#}");
+    assert_eq!(verdict_of(&s, "nis"), "consistent", "{s:#}");
+    for st in ["position_nees", "map_nees"] {
+        let v = verdict_of(&s, st);
+        assert!(
+            ["consistent", "inconclusive"].contains(&v.as_str()),
+            "{st}: {v}: {s:#}"
+        );
     }
     // The heading is known exactly: the pose NEES is undefined and must not be made up.
     assert_eq!(verdict_of(&s, "pose_nees"), "no_data");
-    assert_eq!(s["verdict"], "consistent", "{s:#}");
+    let overall = s["verdict"].as_str().unwrap();
+    assert!(["consistent", "inconclusive"].contains(&overall), "{s:#}");
+    if overall == "inconclusive" {
+        assert!(
+            s["reason"].as_str().unwrap().contains("would settle it"),
+            "{s:#}"
+        );
+    }
 }
 
 #[test]
 fn a_measurement_noise_1_3_times_off_is_caught_both_ways_beside_a_consistent_control() {
     let dir = tmp();
     let (runs, steps) = sizes();
-    // The control: the same study with the true noise (σ_xy 0.1) must pass, so the rule is not merely strict.
+    // The control: the same study with the true noise (σ_xy 0.1) finds no error, so the rule is not merely strict.
     let control = mc(dir.path(), "control", "", runs, steps, 2);
-    assert_eq!(control["verdict"], "consistent", "{control:#}");
+    assert_eq!(verdict_of(&control, "nis"), "consistent", "{control:#}");
+    assert!(
+        ["consistent", "inconclusive"].contains(&control["verdict"].as_str().unwrap()),
+        "{control:#}"
+    );
     // The assumed σ_xy 1.3 times too small (0.1 / 1.3), then 1.3 times too large.
     let over = mc(
         dir.path(),
@@ -167,22 +187,38 @@ fn check_flag_gates_on_the_verdict() {
     );
     assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
     assert!(
-        stdout(&o).contains("rule: each run's time average"),
-        "the rule is printed with the verdict"
+        stdout(&o).contains("verdict: optimistic — "),
+        "the verdict is printed with its reason: {}",
+        stdout(&o)
     );
-    let file = write(dir.path(), "exact.toml", &linear_gaussian(60, ""));
-    let o = ekfslam(
-        dir.path(),
-        &[
-            "mc",
-            file.to_str().unwrap(),
-            "--runs",
-            "10",
-            "--check",
-            "--no-record",
-        ],
-    );
+    // The exact case with the robot's start known (the map is then anchored, and every statistic with data has the
+    // power to decide at 50 runs): consistent, exit 0. At 10 runs it cannot tell: inconclusive, exit 1.
+    let file = write(dir.path(), "exact.toml", &linear_gaussian(120, ""));
+    let check = |runs: &str| {
+        ekfslam(
+            dir.path(),
+            &[
+                "mc",
+                file.to_str().unwrap(),
+                "--set",
+                "robot.initial_sigma=[0.0, 0.0, 0.0]",
+                "--runs",
+                runs,
+                "--check",
+                "--no-record",
+            ],
+        )
+    };
+    let o = check("50");
     assert!(o.status.success(), "{}", stdout(&o));
+    assert!(stdout(&o).contains("verdict: consistent"), "{}", stdout(&o));
+    let o = check("10");
+    assert_eq!(o.status.code(), Some(1), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains("verdict: inconclusive"),
+        "{}",
+        stdout(&o)
+    );
 }
 
 #[test]

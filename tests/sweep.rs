@@ -50,7 +50,14 @@ fn a_4_by_3_grid_gives_its_12_row_table_and_each_point_is_its_mc_study() {
         assert_eq!(r[0], k.to_string());
         assert_eq!(r[1], format!("point_{k:03}"));
         assert!(
-            ["consistent", "optimistic", "pessimistic", "degenerate"].contains(&r[4]),
+            [
+                "consistent",
+                "optimistic",
+                "pessimistic",
+                "inconclusive",
+                "degenerate"
+            ]
+            .contains(&r[4]),
             "{r:?}"
         );
         assert!(

@@ -55,6 +55,17 @@ enum Command {
     /// Run one scenario: simulate (or replay), filter, report, record.
     Run(RunArgs),
     /// Monte-Carlo consistency: M runs in parallel, average NEES/NIS per step against χ² bounds, a verdict.
+    #[command(
+        long_about = "Monte-Carlo consistency: M runs in parallel, average NEES/NIS per step against χ² \
+        bounds, a verdict.\n\nThe verdict judges each statistic (pose, position and map NEES, NIS) at α/4, α = 1 − \
+        confidence, by the runs' time averages of NEES per dof (1 for a consistent filter). Optimistic when a run \
+        diverged (stayed above its χ² threshold for 1 % of the steps), when the mean of the averages is above 1 (a \
+        skewness-corrected t test, and a bound that holds whatever the spread), when the runs spread more than a \
+        consistent filter allows, or when a quarter of the study's steps is above 1; pessimistic likewise below; \
+        consistent only when the study could see a 30 % error with 80 % power, else inconclusive, with the runs that \
+        would settle it. The overall verdict calls a consistent filter inconsistent with probability at most α. The \
+        rule in full: docs/consistency.md."
+    )]
     Mc(McArgs),
     /// Merge the shards of a study (`ekfslam mc … --shard I/N --out DIR_I`) into the files of the unsharded study,
     /// byte for byte (mc_timing.json excepted).

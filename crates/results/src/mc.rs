@@ -1,7 +1,7 @@
 //! The files of a Monte-Carlo study: `mc_summary.json` (per statistic and overall), `mc_steps.csv`, `mc_runs.csv`
 //! and `mc_timing.json`.
 
-use ekfslam_eval::verdict::Verdict;
+use ekfslam_eval::verdict::{Power, TestOutcome, Verdict, WindowJudgement};
 use serde::{Deserialize, Serialize};
 
 use crate::run::StepRow;
@@ -104,29 +104,6 @@ pub struct McStepRow {
     pub heading_rmse_rad: Option<f64>,
 }
 
-/// A verdict is written by its name.
-mod verdict_name {
-    use super::Verdict;
-
-    pub fn serialize<S: serde::Serializer>(v: &Verdict, s: S) -> Result<S::Ok, S::Error> {
-        s.serialize_str(v.name())
-    }
-
-    pub fn deserialize<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Verdict, D::Error> {
-        let name = <String as serde::Deserialize>::deserialize(d)?;
-        [
-            Verdict::Consistent,
-            Verdict::Optimistic,
-            Verdict::Pessimistic,
-            Verdict::NoData,
-            Verdict::Degenerate,
-        ]
-        .into_iter()
-        .find(|v| v.name() == name)
-        .ok_or_else(|| serde::de::Error::custom(format!("unknown verdict {name:?}")))
-    }
-}
-
 /// Summary of one statistic over the run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct StatSummary {
@@ -156,14 +133,59 @@ pub struct StatSummary {
     pub run_average_per_dof: Option<f64>,
     /// Median over runs of the same.
     pub run_average_per_dof_median: Option<f64>,
-    /// Standard error of `run_average_per_dof`, from the spread across runs.
+    /// Standard error of `run_average_per_dof`, from the spread across runs, and the largest a consistent filter
+    /// can have, √(Σ B_i)/M (B_i the bound on run i's variance).
     pub std_error: Option<f64>,
-    /// Two-sided p-value of "the mean is 1".
+    pub bounded_std_error: Option<f64>,
+    /// Two-sided p-value of "the mean is 1", from the measured spread (the `mean` test).
     pub p_value: Option<f64>,
-    /// The level this statistic was tested at (α/k).
+    /// The level this statistic was tested at (α/k), shared by its tests.
     pub level: f64,
-    #[serde(with = "verdict_name")]
     pub verdict: Verdict,
+    /// The verdict in one line, with its cause ("optimistic: 2 of 200 runs diverged (runs 17, 141)").
+    pub reason: String,
+    /// Each test's statistic, p-value, level and finding.
+    pub tests: VerdictTests,
+    /// The runs that diverged, with their seeds.
+    pub divergence: DivergenceReport,
+    /// The drift test, one per window of the study's steps.
+    pub windows: Vec<WindowJudgement>,
+    /// The first window (1-based) of the last stretch of optimistic windows, when the last window is optimistic.
+    pub first_optimistic_window: Option<usize>,
+    /// Whether the study could have seen a 30 % error (absent without a spread to measure).
+    pub power: Option<Power>,
+}
+
+/// The verdict's tests of one statistic (absent when too few runs have a value).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct VerdictTests {
+    /// The mean with its measured spread (a skewness-corrected t test).
+    pub mean: Option<TestOutcome>,
+    /// The mean with the largest spread a consistent filter can have (a Chernoff bound).
+    pub bounded_mean: Option<TestOutcome>,
+    /// The runs' spread around 1 against what a consistent filter can have.
+    pub spread: Option<TestOutcome>,
+}
+
+/// The divergence test: a run diverged when its statistic stayed above the single-step threshold (at level
+/// `step_level`) for `min_streak` consecutive values.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct DivergenceReport {
+    pub min_streak: u64,
+    pub step_level: f64,
+    /// A consistent study has a diverged run with at most this probability.
+    pub level: f64,
+    pub runs: Vec<DivergedRunRow>,
+}
+
+/// One diverged run: `ekfslam run SCENARIO --seed SEED` repeats it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DivergedRunRow {
+    pub run: usize,
+    pub seed: u64,
+    /// First step of its first stretch above the threshold long enough, and its longest stretch.
+    pub from_step: u64,
+    pub longest_streak: u64,
 }
 
 /// `mc_summary.json`. Every run's seed and numbers are in `mc_runs.csv`.
@@ -191,8 +213,9 @@ pub struct McSummary {
     pub median_nis_per_dof: Option<f64>,
     /// Pose NEES share of steps inside its bounds.
     pub fraction_in_bounds: Option<f64>,
-    #[serde(with = "verdict_name")]
     pub verdict: Verdict,
+    /// The overall verdict in one line: the reasons of the statistics that decide it.
+    pub reason: String,
     pub rule: String,
     pub statistics: Vec<StatSummary>,
     /// How the per-step median and 5–95 % columns of `mc_steps.csv` were computed (`exact`, or `sketch` with
@@ -287,4 +310,25 @@ pub struct McAssociation {
     pub anees_pose_without_wrong_pairings: Option<f64>,
     pub anees_landmarks_all_runs: Option<f64>,
     pub anees_landmarks_without_wrong_pairings: Option<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_failed_map_nees_or_nis_counts_as_missing() {
+        let row = |map_dof, map_nees, nis_dof, nis| StepRow {
+            map_dof,
+            map_nees,
+            nis_dof,
+            nis,
+            ..StepRow::default()
+        };
+        assert!(Statistic::MapNees.expected(&row(4, None, 0, None)));
+        assert!(!Statistic::MapNees.expected(&row(0, None, 0, None)));
+        assert!(Statistic::Nis.expected(&row(0, None, 2, None)));
+        assert!(!Statistic::Nis.expected(&row(0, None, 0, None)));
+        assert!(Statistic::PoseNees.expected(&row(0, None, 0, None)));
+    }
 }

@@ -3,7 +3,7 @@
 
 use std::collections::BTreeMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use statrs::distribution::{ChiSquared, ContinuousCDF};
 
 use super::bounds::{
@@ -21,7 +21,7 @@ use crate::error::EvalError;
 use crate::stats::median;
 
 /// The outcome of one test.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct TestOutcome {
     /// The test's statistic: t for the t tests, the z of the mean with its bounded standard error for the bounded
     /// mean test, mean |a − 1| over its largest consistent expectation for the spread test.
@@ -35,7 +35,7 @@ pub struct TestOutcome {
 }
 
 /// The drift test of one window.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct WindowJudgement {
     /// 1-based.
     pub window: usize,
@@ -73,7 +73,7 @@ pub struct Divergence {
 }
 
 /// Could the study have seen a 30 % error?
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Power {
     /// The error in NEES per dof (0.3).
     pub effect: f64,

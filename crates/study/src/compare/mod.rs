@@ -194,6 +194,12 @@ pub fn run(
         confidence: DEFAULT_CONFIDENCE,
     }
     .pool()?;
+    let as_mc = Study {
+        runs,
+        threads: study.threads,
+        confidence: DEFAULT_CONFIDENCE,
+    };
+    let design = as_mc.design(&base_cfg)?;
     let jobs: Vec<(usize, usize, u64)> = (0..filters.len())
         .flat_map(|f| seeds.iter().enumerate().map(move |(i, &seed)| (f, i, seed)))
         .collect();
@@ -204,7 +210,7 @@ pub fn run(
     let results: Vec<_> = pool.install(|| {
         jobs.par_iter()
             .map(|&(f, i, seed)| {
-                let r = mc::run_traced(&base_cfg, filters[f], i, seed)
+                let r = mc::run_traced(&base_cfg, filters[f], &design, i, seed)
                     .map_err(|error| CompareError::Filter {
                         filter: filters[f].name().to_string(),
                         error: Box::new(error),
@@ -248,15 +254,10 @@ pub fn run(
         .collect();
 
     let confidence = DEFAULT_CONFIDENCE;
-    let as_mc = Study {
-        runs,
-        threads: study.threads,
-        confidence,
-    };
     let judged: Vec<(StepTable, McSummary)> = filters
         .iter()
         .map(|f| mc::study_of(&base_cfg, &as_mc, base, &f.traces))
-        .collect();
+        .collect::<Result<_, _>>()?;
     let rows: Vec<CompareRow> = filters
         .iter()
         .zip(&judged)

@@ -1,7 +1,8 @@
 //! What the runs of a study, or of a slice of it, leave: the per-step accumulators and the study's totals, with
 //! exact sums, so that slices merge into the whole study bit for bit.
 
-use ekfslam_eval::{chi2, verdict};
+use ekfslam_eval::chi2;
+use ekfslam_eval::verdict::{self, RunSample, StudyDesign};
 use ekfslam_harness::VERSION;
 use ekfslam_scenario::RunConfig;
 use serde::{Deserialize, Serialize};
@@ -11,8 +12,8 @@ use super::exact::ExactSum;
 use super::judge::judge;
 use super::statistic::Statistic;
 use super::steps::{self, QuantileMode, SKETCH_RELATIVE_ACCURACY, StepTable};
-use super::study::Study;
-use super::summary::{BUMPED_SEEDS_LISTED, McSummary, StatSummary, verdict_rule};
+use super::study::{McError, Study, run_seed};
+use super::summary::{BUMPED_SEEDS_LISTED, McSummary, StatSummary};
 use super::trace::RunTrace;
 
 /// The study's totals over all runs, reduced in run-index order; the sums are exact, so the totals of disjoint
@@ -22,8 +23,8 @@ pub(crate) struct StudyTotals {
     pub(crate) position_sq: (ExactSum, usize),
     pub(crate) heading_sq: (ExactSum, usize),
     pub(crate) landmark_abs: ([ExactSum; 2], usize),
-    /// Per run, its time averages (the verdict's samples): four numbers a run.
-    pub(crate) averages: Vec<[Option<f64>; 4]>,
+    /// Per run in run order, what the verdict needs of it: a sample per statistic (a few numbers each).
+    pub(crate) samples: Vec<[Option<RunSample>; 4]>,
     pub(crate) runs_with_bumps: usize,
     pub(crate) bumped_seeds: Vec<u64>,
     pub(crate) association: AssociationStudy,
@@ -52,7 +53,7 @@ impl StudyTotals {
             self.landmark_abs.0[1].add(a[1]);
             self.landmark_abs.1 += 1;
         }
-        self.averages.push(t.averages());
+        self.samples.push(t.samples.clone());
         if t.row.bumps > 0 {
             self.runs_with_bumps += 1;
             if self.bumped_seeds.len() < BUMPED_SEEDS_LISTED {
@@ -75,7 +76,7 @@ impl StudyTotals {
             a.merge(b);
         }
         self.landmark_abs.1 += other.landmark_abs.1;
-        self.averages.extend(other.averages);
+        self.samples.extend(other.samples);
         self.runs_with_bumps += other.runs_with_bumps;
         self.bumped_seeds.extend(other.bumped_seeds);
         self.bumped_seeds.truncate(BUMPED_SEEDS_LISTED);
@@ -122,10 +123,14 @@ impl Accumulation {
     }
 
     /// The step table and the summary of the study.
-    pub(crate) fn finish(mut self, s: &RunConfig, study: &Study) -> (StepTable, McSummary) {
+    pub(crate) fn finish(
+        mut self,
+        s: &RunConfig,
+        study: &Study,
+    ) -> Result<(StepTable, McSummary), McError> {
         let table = self.steps.finish();
-        let summary = summarise(s, study, s.seed, &mut self.totals, &table);
-        (table, summary)
+        let summary = summarise(s, study, s.seed, &mut self.totals, &table)?;
+        Ok((table, summary))
     }
 }
 
@@ -136,14 +141,41 @@ pub(crate) fn study_of(
     study: &Study,
     base: u64,
     traces: &[RunTrace],
-) -> (StepTable, McSummary) {
+) -> Result<(StepTable, McSummary), McError> {
     let mut acc = Accumulation::new(study.runs, s.steps, study.confidence);
     for t in traces {
         acc.add(t);
     }
     let table = acc.steps.finish();
-    let summary = summarise(s, study, base, &mut acc.totals, &table);
-    (table, summary)
+    let summary = summarise(s, study, base, &mut acc.totals, &table)?;
+    Ok((table, summary))
+}
+
+/// Judges each statistic of `samples` (run `index_of(i)`'s, in run order) under `design`, beside its per-step
+/// picture in `table`.
+pub(crate) fn judge_statistics(
+    design: &StudyDesign,
+    table: &StepTable,
+    samples: &[[Option<RunSample>; 4]],
+    run_of: impl Fn(usize) -> (usize, u64),
+) -> Result<Vec<StatSummary>, McError> {
+    Statistic::ALL
+        .iter()
+        .map(|st| {
+            let of_statistic: Vec<Option<RunSample>> =
+                samples.iter().map(|s| s[st.index()].clone()).collect();
+            let judgement = design
+                .judge(&of_statistic, false)
+                .map_err(McError::Verdict)?;
+            Ok(judge(
+                *st,
+                &table.judged(*st),
+                table.steps_with_missing_runs(*st),
+                judgement,
+                &run_of,
+            ))
+        })
+        .collect()
 }
 
 fn summarise(
@@ -152,39 +184,28 @@ fn summarise(
     base: u64,
     totals: &mut StudyTotals,
     table: &StepTable,
-) -> McSummary {
-    let averages = Statistic::ALL.map(|st| {
-        totals
-            .averages
-            .iter()
-            .map(|a| a[st.index()])
-            .collect::<Vec<_>>()
-    });
-    let with_data = averages
-        .iter()
-        .filter(|a| a.iter().any(Option::is_some))
-        .count();
-    let level = verdict::family_level(1.0 - req.confidence, with_data);
-    let statistics: Vec<StatSummary> = Statistic::ALL
-        .iter()
-        .zip(&averages)
-        .map(|(st, a)| {
-            judge(
-                *st,
-                &table.judged(*st),
-                table.steps_with_missing_runs(*st),
-                a,
-                level,
-            )
-        })
-        .collect();
+) -> Result<McSummary, McError> {
+    let design = req.design(s)?;
+    let statistics = judge_statistics(&design, table, &totals.samples, |i| (i, run_seed(base, i)))?;
     let verdict = verdict::overall(&statistics.iter().map(|s| s.verdict).collect::<Vec<_>>());
+    // The reasons of the statistics that decide the overall verdict (for a consistent study, that each is).
+    let reason = if verdict == verdict::Verdict::Consistent {
+        "every statistic with data is consistent, each with the power to see a 30 % NEES error"
+            .to_string()
+    } else {
+        statistics
+            .iter()
+            .filter(|st| st.verdict == verdict)
+            .map(|st| format!("{}: {}", st.statistic.name(), st.reason))
+            .collect::<Vec<_>>()
+            .join("; ")
+    };
     let get = |st: Statistic| &statistics[st.index()];
     let rms = |(sum, n): &(ExactSum, usize)| (*n > 0).then(|| (sum.value() / *n as f64).sqrt());
     let ([ax, ay], n) = &totals.landmark_abs;
     let mae = (*n > 0).then(|| [ax.value() / *n as f64, ay.value() / *n as f64]);
     let (lo, hi) = chi2::average_bounds(3.0 * req.runs as f64, req.runs.max(1), req.confidence);
-    McSummary {
+    Ok(McSummary {
         scenario: s.name.clone(),
         runs: req.runs,
         confidence: req.confidence,
@@ -201,7 +222,8 @@ fn summarise(
         median_nis_per_dof: get(Statistic::Nis).anees_median_per_dof,
         fraction_in_bounds: get(Statistic::PoseNees).fraction_in_bounds,
         verdict,
-        rule: verdict_rule(req.confidence),
+        reason,
+        rule: design.rule(),
         quantiles: table.mode,
         quantile_relative_accuracy: (table.mode == QuantileMode::Sketch)
             .then_some(SKETCH_RELATIVE_ACCURACY),
@@ -210,8 +232,8 @@ fn summarise(
         landmark_mae_m: mae,
         runs_with_bumps: totals.runs_with_bumps,
         bumped_seeds: totals.bumped_seeds.clone(),
-        association: totals.association.summary(&statistics, level),
+        association: totals.association.summary(&statistics),
         statistics,
         version: VERSION.to_string(),
-    }
+    })
 }

@@ -4,7 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::exact::ExactSum;
-use super::judge::judge;
+use super::judge::time_averages;
 use super::statistic::Statistic;
 use super::steps::{self, QuantileMode};
 use super::study::DEFAULT_CONFIDENCE;
@@ -33,7 +33,8 @@ pub(crate) struct AssociationStudy {
     with_duplicates: usize,
     /// The study's quantile mode and confidence, for the clean runs' step table.
     pub(crate) setup: Option<(QuantileMode, f64)>,
-    clean: Option<(steps::StepAccumulator, Vec<[Option<f64>; 4]>)>,
+    /// The runs without a wrong pairing: their per-step table and their count.
+    clean: Option<(steps::StepAccumulator, usize)>,
 }
 
 impl AssociationStudy {
@@ -83,11 +84,11 @@ impl AssociationStudy {
             let (mode, confidence) = self
                 .setup
                 .unwrap_or((QuantileMode::Exact, DEFAULT_CONFIDENCE));
-            let (steps, averages) = self
+            let (steps, runs) = self
                 .clean
-                .get_or_insert_with(|| (steps::StepAccumulator::new(mode, confidence), Vec::new()));
+                .get_or_insert_with(|| (steps::StepAccumulator::new(mode, confidence), 0));
             steps.add_run(&t.rows);
-            averages.push(t.averages());
+            *runs += 1;
         }
     }
 
@@ -108,9 +109,9 @@ impl AssociationStudy {
         self.without_spurious += other.without_spurious;
         self.with_duplicates += other.with_duplicates;
         match (&mut self.clean, other.clean) {
-            (Some((steps, averages)), Some((more_steps, more))) => {
+            (Some((steps, runs)), Some((more_steps, more))) => {
                 steps.merge(more_steps)?;
-                averages.extend(more);
+                *runs += more;
             }
             (clean @ None, other) => *clean = other,
             (Some(_), None) => {}
@@ -119,11 +120,7 @@ impl AssociationStudy {
     }
 
     /// The study's association summary (once: the clean runs' step table is finished here).
-    pub(crate) fn summary(
-        &mut self,
-        statistics: &[StatSummary],
-        level: f64,
-    ) -> Option<McAssociation> {
+    pub(crate) fn summary(&mut self, statistics: &[StatSummary]) -> Option<McAssociation> {
         let first = self.first.as_ref()?;
         let [
             observations,
@@ -139,22 +136,12 @@ impl AssociationStudy {
             budget_exhausted,
         ] = self.sums;
         let (runs_clean, pose_clean, map_clean) = match self.clean.take() {
-            Some((steps, averages)) => {
+            Some((steps, runs)) => {
                 let table = steps.finish();
-                let judged = |st: Statistic| {
-                    let a: Vec<Option<f64>> = averages.iter().map(|a| a[st.index()]).collect();
-                    judge(
-                        st,
-                        &table.judged(st),
-                        table.steps_with_missing_runs(st),
-                        &a,
-                        level,
-                    )
-                };
                 (
-                    averages.len(),
-                    judged(Statistic::PoseNees).anees,
-                    judged(Statistic::MapNees).anees_per_dof,
+                    runs,
+                    time_averages(&table.judged(Statistic::PoseNees)).0,
+                    time_averages(&table.judged(Statistic::MapNees)).1,
                 )
             }
             None => (0, None, None),

@@ -42,7 +42,6 @@ pub use study::{
 };
 pub use summary::{
     BUMPED_SEEDS_LISTED, McAssociation, McSummary, McTiming, RunRow, StatSummary, Verdict,
-    verdict_rule,
 };
 pub use text::format_summary;
 pub(crate) use trace::{RunTrace, run_traced};
@@ -113,7 +112,7 @@ pub fn run(
         update_s_per_scan: acc.update_s_per_scan(),
         version: VERSION.to_string(),
     };
-    let (table, summary) = acc.finish(cfg, study);
+    let (table, summary) = acc.finish(cfg, study)?;
 
     let rrd = match &sink {
         Some(sink) => record(cfg, filter, sink, study.runs, &faint, &table)?,

@@ -31,6 +31,7 @@ pub(crate) fn accumulate(
     let base = s.seed;
     let bar = progress::runs(range.len() as u64, progress);
     let mut acc = Accumulation::new(study.runs, s.steps, study.confidence);
+    let design = study.design(s)?;
     let run_block = |start: usize| -> Result<Vec<RunTrace>, McError> {
         let end = (start + RUN_BLOCK).min(range.end);
         // Collecting an indexed parallel iterator keeps run-index order, so the reduction below adds the runs in
@@ -39,7 +40,8 @@ pub(crate) fn accumulate(
             (start..end)
                 .into_par_iter()
                 .map(|i| {
-                    let t = run_traced(s, filter, i, run_seed(base, i)).map(|(trace, _)| trace);
+                    let t = run_traced(s, filter, &design, i, run_seed(base, i))
+                        .map(|(trace, _)| trace);
                     bar.inc(1);
                     t
                 })

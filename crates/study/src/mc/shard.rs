@@ -41,7 +41,7 @@ use super::{McOutcome, StepTable, write_study_files};
 /// The accumulator state a shard leaves in its folder.
 pub const STATE_FILE: &str = "mc_state.cbor";
 /// Its format: bumped whenever what it holds changes meaning.
-pub const STATE_FORMAT_VERSION: u32 = 1;
+pub const STATE_FORMAT_VERSION: u32 = 2;
 const STATE_FORMAT: &str = "ekfslam-mc-shard";
 const RUNS_FILE: &str = name::MC_RUNS;
 
@@ -557,14 +557,17 @@ pub fn merge(req: &MergeRequest) -> Result<McOutcome, ShardError> {
         update_s_per_scan: acc.update_s_per_scan(),
         version: VERSION.to_string(),
     };
-    let (table, summary): (StepTable, McSummary) = acc.finish(&s, &mc_req);
+    let (table, summary): (StepTable, McSummary) = acc.finish(&s, &mc_req)?;
     let rrd = match &sink {
         Some(sink) => {
             // The recording shows the first runs faintly and run 0 in full: carried out again here (the same
             // seeds give the same runs).
             let filter = configured(&s);
+            let design = mc_req.design(&s)?;
             let faint = (0..FAINT_RUNS.min(study.runs))
-                .map(|i| run_traced(&s, &filter, i, run_seed(s.seed, i)).map(|(trace, _)| trace))
+                .map(|i| {
+                    run_traced(&s, &filter, &design, i, run_seed(s.seed, i)).map(|(trace, _)| trace)
+                })
                 .collect::<Result<Vec<_>, _>>()?;
             record(&s, &filter, sink, study.runs, &faint, &table)?
         }

@@ -1,5 +1,6 @@
 //! What a study is asked to do, and what makes a study impossible: its size, threads and confidence; the run seeds.
 
+use ekfslam_eval::verdict::StudyDesign;
 use ekfslam_harness::output::OutputError;
 use ekfslam_harness::recorder::RecorderError;
 use ekfslam_harness::runner::RunError;
@@ -40,6 +41,8 @@ pub enum McError {
     Output(#[from] OutputError),
     #[error(transparent)]
     Recorder(#[from] RecorderError),
+    #[error("the verdict: {0}")]
+    Verdict(ekfslam_eval::EvalError),
 }
 
 /// The most runs of one study (`--runs`): ten times the largest study measured (10⁵ runs of the square), and a
@@ -104,10 +107,31 @@ impl Study {
         check_threads(self.threads)
     }
 
+    /// The verdict's design of this study of `cfg`: its runs, steps and confidence, the four statistics judged
+    /// together.
+    pub fn design(&self, cfg: &RunConfig) -> Result<StudyDesign, McError> {
+        StudyDesign::new(self.runs, cfg.steps, self.confidence, 4).map_err(McError::Verdict)
+    }
+
     /// The study's worker threads.
     pub fn pool(&self) -> Result<rayon::ThreadPool, McError> {
         Ok(rayon::ThreadPoolBuilder::new()
             .num_threads(self.threads.unwrap_or(0))
             .build()?)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn run_seeds_are_distinct_and_toml_integers() {
+        let seeds: Vec<u64> = (0..1000).map(|i| run_seed(7, i)).collect();
+        let mut sorted = seeds.clone();
+        sorted.sort_unstable();
+        sorted.dedup();
+        assert_eq!(sorted.len(), seeds.len());
+        assert!(seeds.iter().all(|s| *s <= i64::MAX as u64));
     }
 }

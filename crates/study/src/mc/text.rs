@@ -2,6 +2,9 @@
 
 use super::summary::{McSummary, McTiming};
 
+/// Diverged runs printed per statistic (all of them are in `mc_summary.json`).
+const DIVERGED_RUNS_PRINTED: usize = 5;
+
 /// The human-readable summary of a study.
 pub fn format_summary(s: &McSummary, t: &McTiming) -> String {
     let f = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.3}"));
@@ -41,8 +44,27 @@ pub fn format_summary(s: &McSummary, t: &McTiming) -> String {
             )),
         ));
     }
+    // Each statistic's verdict in one line, with the runs that diverged (their seeds repeat them).
+    out.push('\n');
+    for st in &s.statistics {
+        out.push_str(&format!("  {:<15} {}\n", st.statistic.name(), st.reason));
+        let runs = &st.divergence.runs;
+        for r in runs.iter().take(DIVERGED_RUNS_PRINTED) {
+            out.push_str(&format!(
+                "  {:<15}   run {} diverged from step {} (`ekfslam run {} --seed {}` repeats it)\n",
+                "", r.run, r.from_step, s.scenario, r.seed
+            ));
+        }
+        if runs.len() > DIVERGED_RUNS_PRINTED {
+            out.push_str(&format!(
+                "  {:<15}   and {} more (mc_summary.json lists every one with its seed)\n",
+                "",
+                runs.len() - DIVERGED_RUNS_PRINTED
+            ));
+        }
+    }
     out.push_str(&format!(
-        "\n  run avg: mean over runs of each run's time average per dof (1 when consistent), tested at level {:.4}\n  pose NEES bounds (3 dof, M = {}): [{:.3}, {:.3}]\n  per-step median and 5–95 % over runs: {}\n  position RMSE {} m, heading RMSE {} rad, landmark MAE {}\n  runs with bumps: {}{}\n  {:.2} runs/s on {} threads\n\n  verdict: {}\n  rule: {}\n",
+        "\n  run avg: mean over runs of each run's time average per dof (1 when consistent); each statistic tested at level {:.4}\n  pose NEES bounds (3 dof, M = {}): [{:.3}, {:.3}]\n  per-step median and 5–95 % over runs: {}\n  position RMSE {} m, heading RMSE {} rad, landmark MAE {}\n  runs with bumps: {}{}\n  {:.2} runs/s on {} threads\n\n  verdict: {} — {}\n  (the rule: `ekfslam mc --help`, and `rule` in mc_summary.json)\n",
         level,
         s.runs,
         s.bounds[0],
@@ -59,7 +81,7 @@ pub fn format_summary(s: &McSummary, t: &McTiming) -> String {
         t.runs_per_second,
         t.threads,
         s.verdict.name(),
-        s.rule,
+        s.reason,
     ));
     if let Some(a) = &s.association {
         let g = |v: Option<f64>| v.map_or("—".to_string(), |v| format!("{v:.4}"));

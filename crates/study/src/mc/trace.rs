@@ -1,7 +1,8 @@
 //! One run of a study: its trace (what the statistics need), carried out with the study's filter.
 
+use ekfslam_eval::verdict::{RunSample, RunTracker, StudyDesign};
 use ekfslam_harness::filter::FilterFactory;
-use ekfslam_harness::metrics::{AssociationTotals, StepRow, mean};
+use ekfslam_harness::metrics::{AssociationTotals, StepRow};
 use ekfslam_harness::runner::{self, RunError, RunOptions};
 use ekfslam_harness::source::make_source;
 use ekfslam_scenario::RunConfig;
@@ -20,31 +21,25 @@ pub(crate) struct RunTrace {
     pub(crate) landmark_abs: Vec<[f64; 2]>,
     pub(crate) row: RunRow,
     pub(crate) association: Option<AssociationTotals>,
+    /// What the verdict needs of the run, per statistic in [`Statistic::ALL`] order (`None`: the run never had
+    /// a value of it).
+    pub(crate) samples: [Option<RunSample>; 4],
     /// `filter.update` per scan, seconds (timing: `mc_timing.json` only).
     pub(crate) update_s_per_scan: Option<f64>,
 }
 
-impl RunTrace {
-    /// The run's time averages per dof, in [`Statistic::ALL`] order.
-    pub(crate) fn averages(&self) -> [Option<f64>; 4] {
-        let r = &self.row;
-        [
-            r.pose_nees_per_dof,
-            r.position_nees_per_dof,
-            r.map_nees_per_dof,
-            r.nis_per_dof,
-        ]
+/// The verdict's samples of a run: each statistic's values from step 1 on (the prior is not judged) through a
+/// tracker of the study's design.
+fn samples(rows: &[StepRow], design: &StudyDesign) -> Result<[Option<RunSample>; 4], McError> {
+    let mut trackers = Statistic::ALL.map(|_| RunTracker::new(design));
+    for r in rows.iter().skip(1) {
+        for (st, t) in Statistic::ALL.iter().zip(&mut trackers) {
+            if let Some((v, d)) = st.of(r) {
+                t.push(r.step, v, d).map_err(McError::Verdict)?;
+            }
+        }
     }
-}
-
-/// The run's time average of `st` per dof over the steps where it has a value (steps 1…; the prior is not
-/// judged): the sample value the verdict tests. `None` when the run never had a value.
-fn average_per_dof(rows: &[StepRow], st: Statistic) -> Option<f64> {
-    mean(
-        rows.iter()
-            .skip(1)
-            .filter_map(|r| st.of(r).map(|(v, d)| v / d as f64)),
-    )
+    Ok(trackers.map(RunTracker::finish))
 }
 
 /// Run `run` of `s` with `seed` and the filter `filter` makes: its trace, and the runner's result it was taken
@@ -53,6 +48,7 @@ fn average_per_dof(rows: &[StepRow], st: Statistic) -> Option<f64> {
 pub(crate) fn run_traced(
     s: &RunConfig,
     filter: &dyn FilterFactory,
+    design: &StudyDesign,
     run: usize,
     seed: u64,
 ) -> Result<(RunTrace, runner::RunResult), McError> {
@@ -79,7 +75,8 @@ pub(crate) fn run_traced(
         .filter_map(|l| Some([(l.est_x - l.true_x?).abs(), (l.est_y - l.true_y?).abs()]))
         .collect();
     let rows = r.metrics.rows.clone();
-    let avg = |st| average_per_dof(&rows, st);
+    let samples = samples(&rows, design)?;
+    let avg = |st: Statistic| samples[st.index()].as_ref().map(|s| s.mean);
     let row = RunRow {
         run,
         seed,
@@ -102,6 +99,7 @@ pub(crate) fn run_traced(
     let trace = RunTrace {
         rows,
         association: totals.association.clone(),
+        samples,
         update_s_per_scan: (r.timing.scans > 0)
             .then(|| r.timing.update.as_secs_f64() / r.timing.scans as f64),
         landmark_abs,

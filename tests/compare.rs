@@ -296,6 +296,9 @@ fn fej_and_oc_stay_near_the_ideal_filter_while_the_standard_ekf_does_not(runs: u
         &dir.path().join("cmp"),
     );
     let anees = |f: &str| row(&s, f)["pose_anees"].as_f64().unwrap();
+    // The standard EKF, its ANEES far above its bounds, is never called consistent (the previous rule did at 10 runs).
+    let ekf = row(&s, "ekf")["verdict"].as_str().unwrap();
+    assert!(["optimistic", "inconclusive"].contains(&ekf), "{s:#}");
     assert!(anees("ekf") >= 5.0 * anees("ideal"), "{s:#}");
     assert!(anees("fej") <= anees("ekf") / 3.0, "{s:#}");
     assert!(anees("oc") <= anees("ekf") / 3.0, "{s:#}");

@@ -17,3 +17,4 @@ mod shard;
 mod slurm;
 mod soak;
 mod sweep;
+mod verdict_power;

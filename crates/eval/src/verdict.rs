@@ -92,12 +92,13 @@
 mod bounds;
 mod design;
 mod judge;
+mod judgement;
 mod legacy;
 mod reason;
 mod tracker;
 
 pub use design::StudyDesign;
-pub use judge::{DivergedRun, Divergence, Judgement, Power, TestOutcome, WindowJudgement};
+pub use judgement::{DivergedRun, Divergence, Judgement, Power, TestOutcome, WindowJudgement};
 #[allow(deprecated)]
 pub use legacy::{TTestJudgement, judge};
 pub use tracker::{RunSample, RunTracker};

@@ -7,7 +7,7 @@ use ekfslam_results::compare::{CompareRow, CompareSummary, CompareTiming};
 use ekfslam_results::mc::{McSummary, McTiming, StatSummary, Statistic};
 use ekfslam_results::run::{Summary, TimingReport};
 
-use crate::html::Shown;
+use crate::shown::Shown;
 
 /// `scenario.toml`.
 pub mod scenario {

@@ -24,6 +24,7 @@ mod mc;
 mod plot;
 mod run;
 mod scenario;
+mod shown;
 
 use std::io::Write;
 use std::path::{Path, PathBuf};

@@ -1,7 +1,7 @@
 //! The verdict of a statistic in words: the one-line reason of a judgement, and the rule in one paragraph.
 
 use super::design::StudyDesign;
-use super::judge::{Judgement, Power, TestOutcome};
+use super::judgement::{Judgement, Power, TestOutcome};
 use super::{
     POWER_EFFECT, POWER_TARGET, SHARE_BOUNDED_MEAN, SHARE_DIVERGENCE, SHARE_MEAN, SHARE_SPREAD,
     SHARE_WINDOWS, Verdict, WINDOWS,

@@ -112,7 +112,7 @@ fn resolve(path: &Path) -> Result<Option<PathBuf>, DatasetError> {
 }
 
 /// Reads at most `limit` bytes (decompressed, for a `.gz` path) from a regular file.
-fn read_bounded(path: &Path, name: &str, limit: u64) -> Result<Vec<u8>, DatasetError> {
+pub(crate) fn read_bounded(path: &Path, name: &str, limit: u64) -> Result<Vec<u8>, DatasetError> {
     let io_error =
         |err: io::Error| DatasetError::new(name, 0, format!("cannot read the file: {err}"));
     // Checked before opening, because opening a FIFO for reading blocks until a writer comes.

@@ -1,9 +1,11 @@
 //! Readers and writers for recorded SLAM logs, as plain `f64` records.
 //!
-//! Two formats:
+//! Three formats:
 //! - [`freiburg`]: the Freiburg "Robot Mapping" EKF-SLAM exercise (`world.dat`, `sensor_data.dat`);
 //! - [`utias`]: the UTIAS Multi-Robot Cooperative Localization and Mapping dataset (MRCLAM), with a
-//!   [`utias::replay`] that turns its time-stamped streams into predict/update steps.
+//!   [`utias::replay`] that turns its time-stamped streams into predict/update steps;
+//! - [`victoria_park`]: the Victoria Park car (Guivant and Nebot), three MATLAB MAT-files read by a focused
+//!   level-5 reader (numeric and cell arrays, zlib-compressed elements); read only.
 //!
 //! This crate only reads, writes and sequences records: turning them into controls and observations
 //! for a filter is the harness's business. Readers never panic: malformed input is a [`DatasetError`]
@@ -16,12 +18,14 @@
 
 mod file;
 mod grid;
+mod mat;
 mod number;
 mod text;
 
 pub mod freiburg;
 pub mod limits;
 pub mod utias;
+pub mod victoria_park;
 
 pub use file::read_bounded_text;
 

@@ -10,3 +10,4 @@ mod mrclam2;
 mod round_trip;
 mod utias;
 mod utias_bad_input;
+mod victoria_park;

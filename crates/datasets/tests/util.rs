@@ -40,3 +40,22 @@ pub fn proptest_config(cases: u32) -> Config {
         ..Config::with_cases(cases)
     }
 }
+
+/// The Victoria Park MAT-files: `shared/data/victoria-park` beside the project's checkout (they are not shipped
+/// with the project), or the directory `EKFSLAM_VICTORIA_PARK` names. Panics, saying where it looked, when the
+/// files are not there: a test of the data must fail without them, not pass.
+pub fn victoria_park_dir() -> PathBuf {
+    let dir = std::env::var_os("EKFSLAM_VICTORIA_PARK")
+        .map(PathBuf::from)
+        .unwrap_or_else(|| {
+            Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/victoria-park")
+        });
+    let file = dir.join(ekfslam_datasets::victoria_park::SCANS_FILE);
+    assert!(
+        file.is_file(),
+        "the Victoria Park data is absent: {} not found (put the three MAT-files of \
+         shared/data/victoria-park there, or set EKFSLAM_VICTORIA_PARK to their directory)",
+        file.display()
+    );
+    dir
+}

@@ -10,6 +10,15 @@ pub enum Control {
     Velocity { v: Real, omega: Real, dt: Real },
     /// Rotate by `rot1`, translate by `trans`, rotate by `rot2` (Probabilistic Robotics odometry model).
     Odometry { rot1: Real, trans: Real, rot2: Real },
+    /// An Ackermann car's encoder speed `speed` (m/s) and steering angle `steering` (rad, positive left) held
+    /// for `dt` seconds, with the car's dimensions: [`crate::models::ackermann_motion`] (Guivant and Nebot),
+    /// the state at the laser.
+    Ackermann {
+        speed: Real,
+        steering: Real,
+        dt: Real,
+        car: crate::models::CarGeometry,
+    },
 }
 
 /// The motion noise the filter assumes.
@@ -21,7 +30,15 @@ pub enum MotionNoise {
     /// For [`Control::Odometry`]: `M = diag(a1 rot1^2 + a2 trans^2, a3 trans^2 + a4 (rot1^2 + rot2^2),
     /// a1 rot2^2 + a2 trans^2)` over `(rot1, trans, rot2)`, mapped as `V M V^T`.
     OdometryAlpha([Real; 4]),
-    /// A fixed `R` added to the robot block each prediction, for either control (the Freiburg exercise uses
+    /// For [`Control::Ackermann`]: `M = diag(sigma_speed^2, sigma_steering^2)` over the encoder speed (m/s) and
+    /// the steering angle (rad), the standard deviations of their errors over one step, mapped as `V M V^T`
+    /// with `V = dg/d(speed, steering)`. The speed's term does not vanish at rest: a standing car's pose
+    /// uncertainty grows by about `(sigma_speed dt)^2` per step.
+    Ackermann {
+        sigma_speed: Real,
+        sigma_steering: Real,
+    },
+    /// A fixed `R` added to the robot block each prediction, for any control (the Freiburg exercise uses
     /// `diag(0.1, 0.1, 0.01)`).
     Additive(Matrix3<Real>),
 }

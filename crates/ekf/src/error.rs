@@ -34,6 +34,15 @@ pub enum FilterError {
         "step {step}, landmark {landmark}: a range-bearing noise model needs a range-bearing measurement"
     )]
     NoiseDoesNotFitMeasurement { step: u64, landmark: u64 },
+    /// A car control whose steering leaves the car model: `|steering| >= pi/2`, or so sharp that the encoder
+    /// wheel would stand still or run backwards (`1 - tan(steering) H / L <= 0`).
+    #[error(
+        "step {step}: steering {steering} rad is beyond the car model (|steering| < pi/2 and tan(steering) H / L < 1 needed)"
+    )]
+    SteeringBeyondModel { step: u64, steering: f64 },
+    /// A car control with a wheel base that is not positive, or a dimension that is not finite.
+    #[error("step {step}: the car's wheel base must be positive and its dimensions finite")]
+    InvalidCar { step: u64 },
     /// A velocity control with a negative time step.
     #[error("step {step}: time step dt = {dt} is negative")]
     NegativeTimeStep { step: u64, dt: f64 },

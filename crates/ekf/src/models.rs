@@ -220,6 +220,116 @@ pub fn odometry_noise(alpha: &[Real; 4], rot1: Real, trans: Real, rot2: Real) ->
     ))
 }
 
+/// The car of the Victoria Park data set (Guivant and Nebot 2001): an Ackermann-steered vehicle whose state is
+/// taken at its laser, with the speed measured by an encoder on the rear left wheel. Lengths in metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CarGeometry {
+    /// `L`, rear axle to front axle (> 0).
+    pub wheel_base: Real,
+    /// `H`, the rear axle's centre to the encoder wheel, sideways (the wheel on the left: positive).
+    pub encoder_offset: Real,
+    /// `a`, the laser ahead of the rear axle.
+    pub laser_ahead: Real,
+    /// `b`, the laser's sideways offset from the centre line, on the car's +y (left) axis as the published
+    /// model writes it.
+    pub laser_sideways: Real,
+}
+
+impl CarGeometry {
+    /// `1 - tan(steering) H / L`, the ratio of the encoder wheel's speed to the axle centre's; the model needs
+    /// it positive (and `|steering| < pi/2`): at zero the encoder wheel stands still however fast the car turns.
+    pub fn encoder_ratio(&self, steering: Real) -> Real {
+        1.0 - steering.tan() * self.encoder_offset / self.wheel_base
+    }
+}
+
+/// The Ackermann car model of Guivant and Nebot (2001), the state `(x, y, phi)` at the laser, for an encoder
+/// speed `v_e` and a steering angle `alpha` held for `dt` (Euler, as published; the data come at 40 Hz).
+///
+/// The encoder wheel runs on a circle `H` inside the axle centre's (radius `L / tan alpha`), so the axle
+/// centre's speed and the turn rate are
+///
+/// ```text
+/// v_c = v_e / D,   D = 1 - tan(alpha) H / L,   w = v_c tan(alpha) / L
+/// ```
+///
+/// and the laser, at `(a, b)` in the car frame (x forward, y left), moves by `d = dt (v_c - w b, w a)` in the
+/// car frame: `p' = p + R(phi) d`, `phi' = phi + w dt`, i.e.
+///
+/// ```text
+/// x' = x + dt (v_c cos phi - w (a sin phi + b cos phi))
+/// y' = y + dt (v_c sin phi + w (a cos phi - b sin phi))
+/// phi' = phi + dt w
+/// ```
+///
+/// Jacobians. The displacement `Dp = R(phi) d` is a rotation by `phi` of a car-frame vector that does not
+/// depend on the state, so `dDp/dphi = J Dp` (`J = [0 -1; 1 0]`) and
+///
+/// ```text
+/// G = dg/d(x, y, phi) = [1 0 -Dp_y; 0 1 Dp_x; 0 0 1]
+/// ```
+///
+/// the same form as the unicycle's: the FEJ and OC propagation Jacobians built from propagated positions carry
+/// over unchanged. For a control `q` in `(v_e, alpha)`, `dg/dq = (R(phi) dt (dv_c/dq - b dw/dq, a dw/dq), dt
+/// dw/dq)` with, from `dD/dalpha = -(H/L)(1 + tan^2 alpha)` and `tan(alpha) H / L + D = 1`,
+///
+/// ```text
+/// dv_c/dv_e = 1 / D                    dw/dv_e = tan(alpha) / (L D)
+/// dv_c/dalpha = v_c (H/L)(1 + tan^2 alpha) / D      dw/dalpha = v_c (1 + tan^2 alpha) / (L D)
+/// ```
+///
+/// `V = dg/du` has the columns `(dg/dv_e, dg/dalpha, 0)`: the third control component does not exist for the
+/// car (a zero column, so `V M V^T` is the 3 x 2 product). Both grow without bound as `D -> 0`; the filter
+/// refuses a steering with `D <= 0` ([`crate::FilterError::SteeringBeyondModel`]).
+pub fn ackermann_motion(
+    pose: &Vector3<Real>,
+    speed: Real,
+    steering: Real,
+    dt: Real,
+    car: &CarGeometry,
+) -> MotionPrediction {
+    let (l, h, a, b) = (
+        car.wheel_base,
+        car.encoder_offset,
+        car.laser_ahead,
+        car.laser_sideways,
+    );
+    let t = steering.tan();
+    let sec2 = 1.0 + t * t;
+    let ratio = car.encoder_ratio(steering);
+    let v_c = speed / ratio;
+    let w = v_c * t / l;
+    let (sin_phi, cos_phi) = pose.z.sin_cos();
+    let rotate =
+        |f: Real, s: Real| Vector2::new(cos_phi * f - sin_phi * s, sin_phi * f + cos_phi * s);
+    // the laser's displacement, car frame then world
+    let dp = rotate(dt * (v_c - w * b), dt * w * a);
+    let predicted = Vector3::new(pose.x + dp.x, pose.y + dp.y, wrap_angle(pose.z + dt * w));
+    let dg_dpose = Matrix3::new(1.0, 0.0, -dp.y, 0.0, 1.0, dp.x, 0.0, 0.0, 1.0);
+    let column = |dv_c: Real, dw: Real| {
+        let m = rotate(dt * (dv_c - b * dw), dt * a * dw);
+        Vector3::new(m.x, m.y, dt * dw)
+    };
+    let by_speed = column(1.0 / ratio, t / (l * ratio));
+    let by_steering = column(v_c * (h / l) * sec2 / ratio, v_c * sec2 / (l * ratio));
+    let dg_du = Matrix3::from_columns(&[by_speed, by_steering, Vector3::zeros()]);
+    MotionPrediction {
+        pose: predicted,
+        dg_dpose,
+        dg_du,
+    }
+}
+
+/// `M` of the car model over `(v_e, alpha, -)`: `diag(sigma_speed^2, sigma_steering^2, 0)`, the variances of the
+/// encoder speed's and the steering angle's errors, each held over the step.
+pub fn ackermann_noise(sigma_speed: Real, sigma_steering: Real) -> Matrix3<Real> {
+    Matrix3::from_diagonal(&Vector3::new(
+        sigma_speed * sigma_speed,
+        sigma_steering * sigma_steering,
+        0.0,
+    ))
+}
+
 /// Range-bearing measurement (PR eq. 10.18 ff.): with `d = m - p`, `q = d^T d`, `r = sqrt(q)`,
 ///
 /// ```text

@@ -97,6 +97,12 @@ impl DenseEkfSlam {
             Control::Odometry { rot1, trans, rot2 } => {
                 models::odometry_motion(at, rot1, trans, rot2)
             }
+            Control::Ackermann {
+                speed,
+                steering,
+                dt,
+                car,
+            } => models::ackermann_motion(at, speed, steering, dt, &car),
         };
         let predicted = model(&pose);
         let jac = model(&truth.map_or(pose, |(start, _)| start));
@@ -112,6 +118,13 @@ impl DenseEkfSlam {
             (MotionNoise::OdometryAlpha(a), Control::Odometry { rot1, trans, rot2 }) => {
                 v * models::odometry_noise(&a, rot1, trans, rot2) * v.transpose()
             }
+            (
+                MotionNoise::Ackermann {
+                    sigma_speed,
+                    sigma_steering,
+                },
+                Control::Ackermann { .. },
+            ) => v * models::ackermann_noise(sigma_speed, sigma_steering) * v.transpose(),
             _ => {
                 return Err(FilterError::NoiseDoesNotFitControl {
                     step: self.step,

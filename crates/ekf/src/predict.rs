@@ -13,14 +13,15 @@ pub(crate) fn motion_model(
     pose: &Vector3<Real>,
     step: u64,
 ) -> Result<MotionPrediction, FilterError> {
+    let non_finite = |what| FilterError::NonFinite {
+        step,
+        what,
+        landmark: None,
+    };
     match *u {
         Control::Velocity { v, omega, dt } => {
             if !(v.is_finite() && omega.is_finite() && dt.is_finite()) {
-                return Err(FilterError::NonFinite {
-                    step,
-                    what: "velocity control",
-                    landmark: None,
-                });
+                return Err(non_finite("velocity control"));
             }
             if dt < 0.0 {
                 return Err(FilterError::NegativeTimeStep { step, dt });
@@ -29,14 +30,97 @@ pub(crate) fn motion_model(
         }
         Control::Odometry { rot1, trans, rot2 } => {
             if !(rot1.is_finite() && trans.is_finite() && rot2.is_finite()) {
-                return Err(FilterError::NonFinite {
-                    step,
-                    what: "odometry control",
-                    landmark: None,
-                });
+                return Err(non_finite("odometry control"));
             }
             Ok(models::odometry_motion(pose, rot1, trans, rot2))
         }
+        Control::Ackermann {
+            speed,
+            steering,
+            dt,
+            car,
+        } => {
+            if !(speed.is_finite() && steering.is_finite() && dt.is_finite()) {
+                return Err(non_finite("car control"));
+            }
+            if dt < 0.0 {
+                return Err(FilterError::NegativeTimeStep { step, dt });
+            }
+            let c = car;
+            let dimensions = [c.encoder_offset, c.laser_ahead, c.laser_sideways];
+            if !(c.wheel_base.is_finite()
+                && c.wheel_base > 0.0
+                && dimensions.iter().all(|d| d.is_finite()))
+            {
+                return Err(FilterError::InvalidCar { step });
+            }
+            let ratio = car.encoder_ratio(steering);
+            if !(steering.abs() < std::f64::consts::FRAC_PI_2 && ratio > 0.0) {
+                return Err(FilterError::SteeringBeyondModel { step, steering });
+            }
+            Ok(models::ackermann_motion(pose, speed, steering, dt, &car))
+        }
+    }
+}
+
+/// The noise a prediction adds, before the motion Jacobians map it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum ControlNoise {
+    /// `R`, added to the robot block as it is.
+    Additive(Matrix3<Real>),
+    /// `M` over the control's three components, added as `V M V^T`.
+    OfControl(Matrix3<Real>),
+}
+
+/// The noise of `noise` for the control `u`; an error when the model does not fit the control.
+pub(crate) fn control_noise(
+    noise: MotionNoise,
+    u: &Control,
+    step: u64,
+) -> Result<ControlNoise, FilterError> {
+    let control = match u {
+        Control::Velocity { .. } => "velocity",
+        Control::Odometry { .. } => "odometry",
+        Control::Ackermann { .. } => "car",
+    };
+    match (noise, *u) {
+        (MotionNoise::Additive(r), _) => Ok(ControlNoise::Additive(r)),
+        (
+            MotionNoise::VelocityAlpha(alpha),
+            Control::Velocity {
+                v: speed, omega, ..
+            },
+        ) => Ok(ControlNoise::OfControl(models::velocity_noise(
+            &alpha, speed, omega,
+        ))),
+        (MotionNoise::OdometryAlpha(alpha), Control::Odometry { rot1, trans, rot2 }) => Ok(
+            ControlNoise::OfControl(models::odometry_noise(&alpha, rot1, trans, rot2)),
+        ),
+        (
+            MotionNoise::Ackermann {
+                sigma_speed,
+                sigma_steering,
+            },
+            Control::Ackermann { .. },
+        ) => Ok(ControlNoise::OfControl(models::ackermann_noise(
+            sigma_speed,
+            sigma_steering,
+        ))),
+        (MotionNoise::VelocityAlpha(_), _) => Err(FilterError::NoiseDoesNotFitControl {
+            step,
+            control,
+            noise: "VelocityAlpha",
+        }),
+        (MotionNoise::OdometryAlpha(_), _) => Err(FilterError::NoiseDoesNotFitControl {
+            step,
+            control,
+            noise: "OdometryAlpha",
+        }),
+        (MotionNoise::Ackermann { .. }, _) => Err(FilterError::NoiseDoesNotFitControl {
+            step,
+            control,
+            noise: "Ackermann",
+        }),
     }
 }
 
@@ -56,31 +140,9 @@ pub(crate) fn robot_motion(
         predicted: &predicted,
         step,
     })?;
-    let added = match (config.motion_noise, *u) {
-        (MotionNoise::Additive(r), _) => r,
-        (
-            MotionNoise::VelocityAlpha(alpha),
-            Control::Velocity {
-                v: speed, omega, ..
-            },
-        ) => v * models::velocity_noise(&alpha, speed, omega) * v.transpose(),
-        (MotionNoise::OdometryAlpha(alpha), Control::Odometry { rot1, trans, rot2 }) => {
-            v * models::odometry_noise(&alpha, rot1, trans, rot2) * v.transpose()
-        }
-        (MotionNoise::VelocityAlpha(_), Control::Odometry { .. }) => {
-            return Err(FilterError::NoiseDoesNotFitControl {
-                step,
-                control: "odometry",
-                noise: "VelocityAlpha",
-            });
-        }
-        (MotionNoise::OdometryAlpha(_), Control::Velocity { .. }) => {
-            return Err(FilterError::NoiseDoesNotFitControl {
-                step,
-                control: "velocity",
-                noise: "OdometryAlpha",
-            });
-        }
+    let added = match control_noise(config.motion_noise, u, step)? {
+        ControlNoise::Additive(r) => r,
+        ControlNoise::OfControl(m) => v * m * v.transpose(),
     };
     Ok((predicted, g, added))
 }

@@ -30,7 +30,7 @@ use nalgebra::Cholesky;
 use crate::kind::FilterKind;
 use crate::known_id::{self, Innovation, Used};
 use crate::linearisation::AtEstimate;
-use crate::predict::robot_motion;
+use crate::predict::{ControlNoise, control_noise, robot_motion};
 use crate::slam_filter::{SlamFilter, own_state};
 use crate::{
     Control, DMatrix, DVector, FilterConfig, FilterError, LandmarkInit, Matrix3, Measurement,
@@ -143,22 +143,8 @@ impl UkfSlam {
         let pose = self.mean.fixed_rows::<3>(0).into_owned();
         // validates the control and the noise model; its pose is the reference heading
         let (reference, _, _) = robot_motion(&self.config, &pose, u, &AtEstimate, step)?;
-        let noise = match (self.config.motion_noise, *u) {
-            (MotionNoise::Additive(r), _) => r,
-            (MotionNoise::VelocityAlpha(a), Control::Velocity { v, omega, .. }) => {
-                models::velocity_noise(&a, v, omega)
-            }
-            (MotionNoise::OdometryAlpha(a), Control::Odometry { rot1, trans, rot2 }) => {
-                models::odometry_noise(&a, rot1, trans, rot2)
-            }
-            // robot_motion has refused these already; kept as an error, not a panic
-            (MotionNoise::VelocityAlpha(_), _) | (MotionNoise::OdometryAlpha(_), _) => {
-                return Err(FilterError::NoiseDoesNotFitControl {
-                    step,
-                    control: "this",
-                    noise: "the configured",
-                });
-            }
+        let noise = match control_noise(self.config.motion_noise, u, step)? {
+            ControlNoise::Additive(r) | ControlNoise::OfControl(r) => r,
         };
         let additive = matches!(self.config.motion_noise, MotionNoise::Additive(_));
         let move_pose = |x: &Vector3<Real>, w: &Vector3<Real>| -> Vector3<Real> {
@@ -175,6 +161,24 @@ impl UkfSlam {
                 (Control::Odometry { rot1, trans, rot2 }, true) => {
                     models::odometry_motion(x, rot1, trans, rot2).pose + w
                 }
+                (
+                    Control::Ackermann {
+                        speed,
+                        steering,
+                        dt,
+                        car,
+                    },
+                    false,
+                ) => models::ackermann_motion(x, speed + w.x, steering + w.y, dt, &car).pose,
+                (
+                    Control::Ackermann {
+                        speed,
+                        steering,
+                        dt,
+                        car,
+                    },
+                    true,
+                ) => models::ackermann_motion(x, speed, steering, dt, &car).pose + w,
             }
         };
         let mut aug_mean = self.mean.clone().resize_vertically(n + 3, 0.0);

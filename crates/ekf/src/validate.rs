@@ -74,6 +74,10 @@ pub(crate) fn validate_config(config: &FilterConfig) -> Result<(), FilterError> 
     let what = match config.motion_noise {
         MotionNoise::VelocityAlpha(a) if bad_alpha(&a) => Some("velocity noise alphas"),
         MotionNoise::OdometryAlpha(a) if bad_alpha(&a) => Some("odometry noise alphas"),
+        MotionNoise::Ackermann {
+            sigma_speed,
+            sigma_steering,
+        } if bad_alpha(&[sigma_speed, sigma_steering]) => Some("car noise sigmas"),
         MotionNoise::Additive(r) if checked_covariance(&r).is_none() => {
             Some("additive motion noise R")
         }

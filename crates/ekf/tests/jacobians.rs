@@ -296,3 +296,142 @@ fn wrap_angle_maps_into_the_half_open_interval() {
     }
     assert!(wrap_angle(Real::NAN).is_nan());
 }
+
+/// The Victoria Park car (the data set's notes, `a` as published code has it).
+const VICTORIA_CAR: models::CarGeometry = models::CarGeometry {
+    wheel_base: 2.83,
+    encoder_offset: 0.76,
+    laser_ahead: 3.78,
+    laser_sideways: 0.5,
+};
+
+fn car(
+    dt: Real,
+    geometry: models::CarGeometry,
+) -> impl Fn(&Vector3<Real>, &Vector3<Real>) -> MotionPrediction {
+    move |p, u| models::ackermann_motion(p, u.x, u.y, dt, &geometry)
+}
+
+/// The steering at which `1 - tan(steering) H / L` equals `ratio`.
+fn steering_for_ratio(geometry: &models::CarGeometry, ratio: Real) -> Real {
+    ((1.0 - ratio) * geometry.wheel_base / geometry.encoder_offset).atan()
+}
+
+#[test]
+fn ackermann_motion_jacobians_at_random_points() {
+    let mut rng = rng(11);
+    for _ in 0..300 {
+        let geometry = models::CarGeometry {
+            wheel_base: rng.random_range(0.5..4.0),
+            encoder_offset: rng.random_range(-1.0..1.0),
+            laser_ahead: rng.random_range(-1.0..4.0),
+            laser_sideways: rng.random_range(-1.0..1.0),
+        };
+        let pose = random_pose(&mut rng);
+        // steerings that keep 1 - tan(alpha) H / L above 0.2
+        let limit = steering_for_ratio(&geometry, 0.2).abs().min(1.2);
+        let u = Vector3::new(
+            rng.random_range(-1.0..7.0),
+            rng.random_range(-limit..limit),
+            0.0,
+        );
+        check_motion(car(rng.random_range(0.01..0.5), geometry), pose, u);
+    }
+}
+
+#[test]
+fn ackermann_motion_jacobians_at_zero_steering_and_at_the_heading_wrap() {
+    for steering in [0.0, 1e-12, -1e-9, 1e-6, -1e-3, 0.5] {
+        for theta in [0.0, 1.0, PI - 1e-9, -PI + 1e-9, PI] {
+            check_motion(
+                car(0.025, VICTORIA_CAR),
+                Vector3::new(-40.0, 12.0, theta),
+                Vector3::new(4.0, steering, 0.0),
+            );
+        }
+    }
+}
+
+/// Near the singular `D = 1 - tan(alpha) H / L -> 0` (alpha = atan(L / H), 75 degrees for the Victoria Park
+/// car) the Jacobians grow like `1 / D^2`; the finite differences then take steps of `D / 10^4` (the helper's
+/// step is `1e-5 * scale`), and still agree to their relative tolerance.
+#[test]
+fn ackermann_motion_jacobians_near_the_singular_encoder_ratio() {
+    for ratio in [1e-1, 1e-2, 1e-3] {
+        let steering = steering_for_ratio(&VICTORIA_CAR, ratio);
+        assert!((VICTORIA_CAR.encoder_ratio(steering) - ratio).abs() < 1e-9);
+        let pose = Vector3::new(3.0, -2.0, 2.0);
+        let u = Vector3::new(2.0, steering, 0.0);
+        let model = car(0.025, VICTORIA_CAR);
+        let at = model(&pose, &u);
+        assert_ok(
+            check_jacobian(|p| model(p, &u).pose, &pose, &at.dg_dpose, 1.0, &[2]),
+            "dg/dpose",
+        );
+        assert_ok(
+            check_jacobian(|u| model(&pose, u).pose, &u, &at.dg_du, ratio * 10.0, &[2]),
+            "dg/du",
+        );
+        assert!(
+            at.dg_du.amax() > 0.01 / (ratio * ratio),
+            "it does grow like 1 / D^2"
+        );
+    }
+}
+
+/// The car model is the published one term by term (the data set's README), and at zero steering the laser
+/// goes straight ahead by `v_e dt` whatever its offsets.
+#[test]
+fn ackermann_motion_is_the_published_model_and_straight_at_zero_steering() {
+    let (l, h, a, b) = (2.83, 0.76, 3.78, 0.5);
+    let mut rng = rng(12);
+    for _ in 0..50 {
+        let pose = random_pose(&mut rng);
+        let (v_e, alpha, dt): (Real, Real, Real) = (
+            rng.random_range(0.0..6.0),
+            rng.random_range(-0.6..0.6),
+            0.025,
+        );
+        let v_c = v_e / (1.0 - alpha.tan() * h / l);
+        let phi = pose.z;
+        let x = pose.x
+            + dt * (v_c * phi.cos() - v_c / l * alpha.tan() * (a * phi.sin() + b * phi.cos()));
+        let y = pose.y
+            + dt * (v_c * phi.sin() + v_c / l * alpha.tan() * (a * phi.cos() - b * phi.sin()));
+        let th = wrap_angle(phi + dt * v_c / l * alpha.tan());
+        let got = models::ackermann_motion(&pose, v_e, alpha, dt, &VICTORIA_CAR).pose;
+        assert!(
+            (got - Vector3::new(x, y, th)).amax() < 1e-12,
+            "{got} vs ({x}, {y}, {th})"
+        );
+        let straight = models::ackermann_motion(&pose, v_e, 0.0, dt, &VICTORIA_CAR);
+        let ahead = pose + Vector3::new(v_e * dt * phi.cos(), v_e * dt * phi.sin(), 0.0);
+        assert_eq!(straight.pose.z, pose.z);
+        assert!((straight.pose - ahead).amax() < 1e-12);
+    }
+}
+
+/// `G` has the displacement form `[I J dp; 0 1]` with `dp` the laser's displacement, so `G N_k = N_{k+1}` for
+/// the robot rows `N = [I J p; 0 1]` of the unobservable directions built at the laser's positions before and
+/// after (what the FEJ and OC propagation Jacobians assume of any motion model).
+#[test]
+fn ackermann_motion_jacobian_maps_the_unobservable_directions_along() {
+    let n =
+        |p: &Vector2<Real>| nalgebra::Matrix3::new(1.0, 0.0, -p.y, 0.0, 1.0, p.x, 0.0, 0.0, 1.0);
+    let mut rng = rng(13);
+    for _ in 0..50 {
+        let pose = random_pose(&mut rng);
+        let at = models::ackermann_motion(
+            &pose,
+            rng.random_range(0.0..6.0),
+            rng.random_range(-0.6..0.6),
+            0.1,
+            &VICTORIA_CAR,
+        );
+        let err = (at.dg_dpose * n(&pose.xy()) - n(&at.pose.xy())).amax();
+        assert!(
+            err < 1e-12 * (1.0 + pose.xy().amax()),
+            "G N_k - N_k+1 = {err:e}"
+        );
+    }
+}

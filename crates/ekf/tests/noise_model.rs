@@ -231,3 +231,85 @@ fn invalid_noise_models_are_errors() {
         "a failed update leaves the state unchanged"
     );
 }
+
+/// The car model's noise is the encoder speed's and the steering's mapped through the model:
+/// `Sigma_rr <- G Sigma_rr G^T + V M V^T` with `V = dg/d(speed, steering)` (3 x 2) and `M = diag(sigma_v^2,
+/// sigma_alpha^2)`; a steering the model cannot take, and a noise model of another control, are errors that
+/// leave the filter as it was.
+#[test]
+fn the_car_noise_is_mapped_through_the_model_and_bad_car_controls_are_errors() {
+    use crate::util::TEST_CAR;
+    use ekfslam_ekf::{
+        Control, EkfSlam, FilterConfig, FilterError, Matrix3, MotionNoise, Vector3, models,
+    };
+
+    let (sigma_speed, sigma_steering) = (0.3, 0.05);
+    let noise = MotionNoise::Ackermann {
+        sigma_speed,
+        sigma_steering,
+    };
+    let p0 = Matrix3::from_diagonal(&Vector3::new(0.01, 0.02, 0.003));
+    let pose = Vector3::new(1.0, 2.0, 0.4);
+    let mut f = EkfSlam::new(pose, p0, FilterConfig::new(noise)).unwrap();
+    let (speed, steering, dt) = (2.0, 0.3, 0.1);
+    let u = Control::Ackermann {
+        speed,
+        steering,
+        dt,
+        car: TEST_CAR,
+    };
+    f.predict(&u).unwrap();
+    let at = models::ackermann_motion(&pose, speed, steering, dt, &TEST_CAR);
+    let v = at.dg_du.fixed_columns::<2>(0).into_owned();
+    let m = nalgebra::Matrix2::new(
+        sigma_speed * sigma_speed,
+        0.0,
+        0.0,
+        sigma_steering * sigma_steering,
+    );
+    let expected = at.dg_dpose * p0 * at.dg_dpose.transpose() + v * m * v.transpose();
+    assert!((f.pose_cov() - expected).amax() < 1e-15 * expected.amax() * 10.0);
+    assert!((f.pose() - at.pose).amax() < 1e-15 * 10.0);
+    assert_eq!(at.dg_du.column(2).amax(), 0.0, "no third control component");
+
+    let before = f.clone();
+    let singular = (TEST_CAR.wheel_base / TEST_CAR.encoder_offset).atan();
+    for steering in [singular, singular + 0.1, std::f64::consts::FRAC_PI_2, -2.0] {
+        let bad = Control::Ackermann {
+            speed,
+            steering,
+            dt,
+            car: TEST_CAR,
+        };
+        let err = f.predict(&bad).unwrap_err();
+        assert!(
+            matches!(err, FilterError::SteeringBeyondModel { .. }),
+            "{steering}: {err}"
+        );
+    }
+    let no_wheel_base = Control::Ackermann {
+        speed,
+        steering: 0.1,
+        dt,
+        car: models::CarGeometry {
+            wheel_base: 0.0,
+            ..TEST_CAR
+        },
+    };
+    assert!(matches!(
+        f.predict(&no_wheel_base),
+        Err(FilterError::InvalidCar { .. })
+    ));
+    let velocity = Control::Velocity {
+        v: 1.0,
+        omega: 0.0,
+        dt,
+    };
+    let err = f.predict(&velocity).unwrap_err();
+    assert_eq!(
+        err.to_string(),
+        "step 2: motion noise Ackermann cannot be used with a velocity control"
+    );
+    assert_eq!(f.mean(), before.mean());
+    assert_eq!(f.cov(), before.cov());
+}

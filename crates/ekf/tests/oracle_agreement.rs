@@ -22,6 +22,7 @@ fn motion_noise(control: ControlKind, additive: bool) -> MotionNoise {
             MotionNoise::VelocityAlpha([0.01, 0.002, 0.002, 0.01, 0.001, 0.001])
         }
         (ControlKind::Odometry, false) => MotionNoise::OdometryAlpha([0.02, 0.002, 0.02, 0.002]),
+        (ControlKind::Car, false) => crate::util::TEST_CAR_NOISE,
     }
 }
 
@@ -162,6 +163,7 @@ fn check_all(measurement: MeasurementKind, ideal: bool) {
             (ControlKind::Velocity, false),
             (ControlKind::Odometry, false),
             (ControlKind::Odometry, true),
+            (ControlKind::Car, false),
         ] {
             {
                 seed += 1;

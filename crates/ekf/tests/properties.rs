@@ -19,7 +19,11 @@ fn config_strategy() -> impl Strategy<Value = (FilterConfig, ControlKind, Measur
             Just(LandmarkInit::CrossCovariance),
             Just(LandmarkInit::Prior { variance: 100.0 })
         ],
-        prop_oneof![Just(ControlKind::Velocity), Just(ControlKind::Odometry)],
+        prop_oneof![
+            Just(ControlKind::Velocity),
+            Just(ControlKind::Odometry),
+            Just(ControlKind::Car)
+        ],
         prop_oneof![
             Just(MeasurementKind::RangeBearing),
             Just(MeasurementKind::Cartesian),
@@ -33,6 +37,7 @@ fn config_strategy() -> impl Strategy<Value = (FilterConfig, ControlKind, Measur
                         MotionNoise::VelocityAlpha([0.02, 0.005, 0.005, 0.02, 0.002, 0.002])
                     }
                     ControlKind::Odometry => MotionNoise::OdometryAlpha([0.05, 0.005, 0.05, 0.005]),
+                    ControlKind::Car => crate::util::TEST_CAR_NOISE,
                 };
                 let config = FilterConfig {
                     motion_noise,
@@ -68,6 +73,12 @@ fn motion_jacobian(u: &Control, pose: &Vector3<Real>) -> Matrix3<Real> {
         Control::Odometry { rot1, trans, rot2 } => {
             models::odometry_motion(pose, rot1, trans, rot2).dg_dpose
         }
+        Control::Ackermann {
+            speed,
+            steering,
+            dt,
+            car,
+        } => models::ackermann_motion(pose, speed, steering, dt, &car).dg_dpose,
     }
 }
 

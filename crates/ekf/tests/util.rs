@@ -106,7 +106,23 @@ pub enum MeasurementKind {
 pub enum ControlKind {
     Velocity,
     Odometry,
+    /// The Ackermann car of [`TEST_CAR`], its encoder speed and steering noisy in the truth.
+    Car,
 }
+
+/// A car sized for the test worlds (a quarter of the Victoria Park car, its laser ahead and to the left).
+pub const TEST_CAR: ekfslam_ekf::models::CarGeometry = ekfslam_ekf::models::CarGeometry {
+    wheel_base: 0.7,
+    encoder_offset: 0.2,
+    laser_ahead: 0.9,
+    laser_sideways: 0.12,
+};
+
+/// The motion noise the filters assume for [`ControlKind::Car`] runs (the truth's noise).
+pub const TEST_CAR_NOISE: ekfslam_ekf::MotionNoise = ekfslam_ekf::MotionNoise::Ackermann {
+    sigma_speed: 0.05,
+    sigma_steering: 0.02,
+};
 
 /// A random SLAM world: landmarks scattered around a wandering robot, noisy controls and observations, some
 /// clutter and duplicate returns. Deterministic in its seed.
@@ -176,6 +192,29 @@ impl RandomRun {
                 )
                 .pose;
                 Control::Odometry { rot1, trans, rot2 }
+            }
+            ControlKind::Car => {
+                let speed = self.rng.random_range(0.0..1.5);
+                let steering = self.rng.random_range(-0.3..0.3) + 0.5 * turn;
+                let dt = self.rng.random_range(0.1..0.5);
+                let (ns, na) = (
+                    0.05 * noise.sample(&mut self.rng),
+                    0.02 * noise.sample(&mut self.rng),
+                );
+                self.true_pose = models::ackermann_motion(
+                    &self.true_pose,
+                    speed + ns,
+                    steering + na,
+                    dt,
+                    &TEST_CAR,
+                )
+                .pose;
+                Control::Ackermann {
+                    speed,
+                    steering,
+                    dt,
+                    car: TEST_CAR,
+                }
             }
         }
     }

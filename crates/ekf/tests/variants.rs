@@ -25,6 +25,7 @@ fn alpha_config(control: ControlKind) -> FilterConfig {
             MotionNoise::VelocityAlpha([0.01, 0.002, 0.002, 0.01, 0.001, 0.001])
         }
         ControlKind::Odometry => MotionNoise::OdometryAlpha([0.02, 0.002, 0.02, 0.002]),
+        ControlKind::Car => crate::util::TEST_CAR_NOISE,
     })
 }
 
@@ -231,7 +232,11 @@ fn configs() -> Vec<FilterConfig> {
 fn fej_agrees_with_the_dense_fej_oracle() {
     let mut seed = 300;
     for base in configs() {
-        for control in [ControlKind::Velocity, ControlKind::Odometry] {
+        for control in [
+            ControlKind::Velocity,
+            ControlKind::Odometry,
+            ControlKind::Car,
+        ] {
             seed += 1;
             let config = FilterConfig {
                 motion_noise: alpha_config(control).motion_noise,
@@ -396,15 +401,34 @@ fn information_along_n(
 /// standard EKF gains spurious information along `N`.
 #[test]
 fn fej_and_oc_gain_no_information_along_the_unobservable_directions() {
-    for (motion_noise, noise_free) in [
-        (MotionNoise::Additive(Matrix3::zeros()), true),
-        (alpha_config(ControlKind::Velocity).motion_noise, false),
+    for (control, motion_noise, noise_free) in [
+        (
+            ControlKind::Velocity,
+            MotionNoise::Additive(Matrix3::zeros()),
+            true,
+        ),
+        (
+            ControlKind::Velocity,
+            alpha_config(ControlKind::Velocity).motion_noise,
+            false,
+        ),
+        // the car: its G = [I J dp; 0 1] across the laser's displacement (models::ackermann_motion)
+        (
+            ControlKind::Car,
+            MotionNoise::Additive(Matrix3::zeros()),
+            true,
+        ),
+        (
+            ControlKind::Car,
+            alpha_config(ControlKind::Car).motion_noise,
+            false,
+        ),
     ] {
         for update_mode in [UpdateMode::Sequential, UpdateMode::Batch] {
             let mut config = FilterConfig::new(motion_noise);
             config.update_mode = update_mode;
             let prior_info = p0().try_inverse().unwrap();
-            let mut run = RandomRun::new(77, 10, MeasurementKind::Mixed, ControlKind::Velocity);
+            let mut run = RandomRun::new(77, 10, MeasurementKind::Mixed, control);
             let mut fej = FejEkf::new(Vector3::zeros(), p0(), config).unwrap();
             let mut oc = OcEkf::new(Vector3::zeros(), p0(), config).unwrap();
             let mut ekf = EkfSlam::new(Vector3::zeros(), p0(), config).unwrap();
@@ -430,7 +454,7 @@ fn fej_and_oc_gain_no_information_along_the_unobservable_directions() {
                 SlamFilter::update(&mut fej, &obs).unwrap();
                 SlamFilter::update(&mut oc, &obs).unwrap();
                 ekf.update(&obs).unwrap();
-                let what = format!("{motion_noise:?} {update_mode:?} step {t}");
+                let what = format!("{control:?} {motion_noise:?} {update_mode:?} step {t}");
                 let scale = prior_info.amax();
                 for (name, last, predicted, updated) in [
                     ("fej", last_fej, fej_predicted, fej_info(&fej)),

@@ -8,6 +8,7 @@ mod course_exact;
 mod eif;
 mod iekf;
 mod jacobians;
+mod jcbb_incremental;
 mod nees;
 mod noise_and_nis;
 mod noise_model;

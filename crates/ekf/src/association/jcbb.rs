@@ -12,10 +12,25 @@
 //! lowers the joint distance, `d^2_{H+p} = d^2_H + (Schur-complement term >= 0)`, and that `d^2_{H+p}` is at least
 //! the pair's own individual `d^2` (a marginal of the same Gaussian). Landmarks are tried nearest first, so good
 //! hypotheses are found early, which matters when the node budget runs out.
+//!
+//! The joint test is incremental, as the paper has it: a hypothesis keeps the Cholesky factor `L` of its joint
+//! innovation covariance `S_H = L L^T` and `w = L^-1 nu_H` (so `d^2_H = |w|^2`), and one extended by the pair `n`
+//! (innovation `nu_n`, covariance `S_nn`, cross blocks `C = S_Hn` with the pairs already in it) appends two rows:
+//!
+//! ```text
+//! S_{H+n} = [S_H  C; C^T  S_nn] = [L 0; X^T L_n] [L^T X; 0 L_n^T],   X = L^-1 C,
+//!                                                                     L_n L_n^T = S_nn - X^T X  (Schur complement)
+//! w_{H+n} = (w, L_n^-1 (nu_n - X^T w)),   d^2_{H+n} = d^2_H + |L_n^-1 (nu_n - X^T w)|^2
+//! ```
+//!
+//! O(p^2) per node for p pairings (one forward substitution with two columns, p cross blocks), instead of
+//! building the 2p x 2p joint `S` and factoring it, O(p^3). `S_{H+n}` is positive definite exactly when the Schur
+//! complement is (given `S_H` is). Depth-first, the factor of a node is the leading rows of its child's, so
+//! backtracking only drops rows.
 
-use super::gating::{Gates, IndividualTable, joint_d2};
+use super::gating::{Gates, IndividualTable};
 use super::scan::{AssociationError, Predictions};
-use crate::Real;
+use crate::{Matrix2, Real, Vector2};
 
 pub(crate) struct JcbbResult {
     pub pairs: Vec<(usize, usize)>,
@@ -34,6 +49,8 @@ struct Search<'a, P> {
     nodes: u64,
     exhausted: bool,
     current: Vec<(usize, usize)>,
+    /// The factor of `current`'s joint covariance and its whitened innovation.
+    factor: JointFactor,
     best: Vec<(usize, usize)>,
     best_d2: Real,
 }
@@ -56,6 +73,7 @@ pub(crate) fn jcbb<P: Predictions>(
         nodes: 0,
         exhausted: false,
         current: Vec::new(),
+        factor: JointFactor::default(),
         best: Vec::new(),
         best_d2: 0.0,
     };
@@ -104,18 +122,23 @@ impl<P: Predictions> Search<'_, P> {
             if !self.can_improve(pairings + remaining, d2.max(candidate.d2)) {
                 continue;
             }
-            self.current.push((obs, landmark));
-            let (nu, s) = self.predictions.joint(&self.current)?;
-            let Some(d2_new) = joint_d2(&nu, &s) else {
+            let (nu, s_nn) = self.predictions.individual(obs, landmark)?;
+            let cross = (self.current.iter())
+                .map(|&pair| self.predictions.cross(pair, (obs, landmark)))
+                .collect::<Result<Vec<Matrix2<Real>>, _>>()?;
+            let Some(added) = self.factor.extend(&cross, &s_nn, &nu) else {
                 return Err(AssociationError::JointNotPositiveDefinite {
                     pairs: pairings,
-                    first_obs: self.current[0].0,
+                    first_obs: self.current.first().map_or(obs, |p| p.0),
                 });
             };
+            let d2_new = d2 + added;
+            self.current.push((obs, landmark));
             if d2_new <= self.gates.joint(pairings) {
                 self.visit(level + 1, d2_new)?;
             }
             self.current.pop();
+            self.factor.pop();
             if self.exhausted {
                 return Ok(());
             }
@@ -125,5 +148,77 @@ impl<P: Predictions> Search<'_, P> {
             self.visit(level + 1, d2)?;
         }
         Ok(())
+    }
+}
+
+/// `L` (lower triangular, packed by rows: row `r` holds columns `0..=r`) and `w = L^-1 nu` of a hypothesis's
+/// joint innovation covariance, two rows per pairing (module documentation).
+#[derive(Default)]
+struct JointFactor {
+    l: Vec<Real>,
+    w: Vec<Real>,
+}
+
+impl JointFactor {
+    fn rows(&self) -> usize {
+        self.w.len()
+    }
+
+    fn at(&self, r: usize, c: usize) -> Real {
+        self.l[r * (r + 1) / 2 + c]
+    }
+
+    /// Appends the pair with cross blocks `cross[i] = S_{i,n}` against the pairs already in (in order),
+    /// covariance `s_nn` and innovation `nu`; its `d^2` increment, or `None` (nothing appended) when the
+    /// extended covariance is not positive definite.
+    fn extend(
+        &mut self,
+        cross: &[Matrix2<Real>],
+        s_nn: &Matrix2<Real>,
+        nu: &Vector2<Real>,
+    ) -> Option<Real> {
+        let m = self.rows();
+        debug_assert_eq!(cross.len() * 2, m);
+        // X = L^-1 C by forward substitution, C's rows 2i, 2i + 1 from cross[i]; two columns.
+        let mut x = vec![[0.0; 2]; m];
+        for r in 0..m {
+            let c = &cross[r / 2];
+            for k in 0..2 {
+                let mut v = c[(r % 2, k)];
+                for (j, xj) in x.iter().enumerate().take(r) {
+                    v -= self.at(r, j) * xj[k];
+                }
+                x[r][k] = v / self.at(r, r);
+            }
+        }
+        // S_nn - X^T X and nu - X^T w
+        let mut schur = *s_nn;
+        let mut y = *nu;
+        for (xr, wr) in x.iter().zip(&self.w) {
+            for a in 0..2 {
+                y[a] -= xr[a] * wr;
+                for b in 0..2 {
+                    schur[(a, b)] -= xr[a] * xr[b];
+                }
+            }
+        }
+        let l_n = schur.cholesky()?.l();
+        let w_n = l_n.solve_lower_triangular(&y)?;
+        if !(l_n.iter().chain(w_n.iter()).all(|v| v.is_finite())) {
+            return None;
+        }
+        for k in 0..2 {
+            self.l.extend(x.iter().map(|xr| xr[k]));
+            self.l.extend((0..=k).map(|j| l_n[(k, j)]));
+        }
+        self.w.extend(w_n.iter());
+        Some(w_n.norm_squared())
+    }
+
+    /// Drops the last pairing's two rows.
+    fn pop(&mut self) {
+        let m = self.rows() - 2;
+        self.w.truncate(m);
+        self.l.truncate(m * (m + 1) / 2);
     }
 }

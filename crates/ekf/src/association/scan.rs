@@ -65,6 +65,17 @@ pub trait Predictions {
         &self,
         pairs: &[(usize, usize)],
     ) -> Result<(DVector<Real>, DMatrix<Real>), AssociationError>;
+    /// The cross block `S_ab = H_a Sigma H_b^T` of the joint covariance of two distinct pairs `a` and `b`, as
+    /// [`Predictions::joint`] has it (what JCBB's incremental joint test needs, O(1) per pair). The default
+    /// reads it from `joint(&[a, b])`.
+    fn cross(
+        &self,
+        a: (usize, usize),
+        b: (usize, usize),
+    ) -> Result<Matrix2<Real>, AssociationError> {
+        let (_, s) = self.joint(&[a, b])?;
+        Ok(s.fixed_view::<2, 2>(0, 2).into_owned())
+    }
 }
 
 /// Why an observation was neither paired nor made a landmark.

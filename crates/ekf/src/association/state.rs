@@ -152,4 +152,22 @@ impl<F: Fn(usize, &Vector2<Real>) -> Matrix2<Real>> Predictions for StatePredict
         }
         Ok((nu, s))
     }
+
+    fn cross(
+        &self,
+        a: (usize, usize),
+        b: (usize, usize),
+    ) -> Result<Matrix2<Real>, AssociationError> {
+        let (_, j_a, _) = self.linearise(a.0, a.1);
+        let (_, j_b, _) = self.linearise(b.0, b.1);
+        let s_ab = j_a * self.block(a.1, b.1) * j_b.transpose();
+        if !s_ab.iter().all(|v| v.is_finite()) {
+            return Err(AssociationError::NonFinite {
+                what: "joint innovation covariance",
+                obs: a.0,
+                landmark: a.1,
+            });
+        }
+        Ok(s_ab)
+    }
 }

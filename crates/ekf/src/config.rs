@@ -190,6 +190,22 @@ pub struct ViewLimits {
     pub fov: Real,
 }
 
+/// A gate on every re-observation's own innovation, against gross outliers whatever the association (with
+/// known ids nothing else would stop one): an observation whose NIS `nu^T S^-1 nu` exceeds `chi2_2(1 - alpha)`
+/// is rejected ([`crate::RejectReason::InnovationGate`]), counted ([`crate::UpdateReport::gated`]) and reported
+/// with the innovation it was gated on, and takes no part in the correction.
+///
+/// The NIS is the observation's alone against the state before the update (the predicted state), with the
+/// variant's own `H` and `Q`: in sequential mode the NIS its correction reports may differ, since that one is
+/// taken after the observations before it. First sightings have no innovation and are not gated. Without ids,
+/// association has paired the observation first (its decision stays [`crate::AssociationDecision::Paired`],
+/// the landmark counts as seen); the gate then acts only where it is tighter than the pairing gate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InnovationGate {
+    /// The probability that a consistent observation is rejected, in (0, 1): 1e-4 gates at NIS 18.4.
+    pub alpha: Real,
+}
+
 /// Everything that selects the filter's behaviour.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FilterConfig {
@@ -198,11 +214,14 @@ pub struct FilterConfig {
     pub covariance_update: CovarianceUpdate,
     pub landmark_init: LandmarkInit,
     pub association: Association,
+    /// Off (`None`) unless set: see [`InnovationGate`]. The covariance-form variants (`ekf`, `ideal`, `fej`,
+    /// `oc`, `iekf`) offer it; the information filter and the UKF refuse it.
+    pub innovation_gate: Option<InnovationGate>,
 }
 
 impl FilterConfig {
     /// The textbook defaults for a motion noise: sequential, standard covariance update, full cross-covariance
-    /// initialisation, known ids.
+    /// initialisation, known ids, no innovation gate.
     pub fn new(motion_noise: MotionNoise) -> Self {
         Self {
             motion_noise,
@@ -210,6 +229,7 @@ impl FilterConfig {
             covariance_update: CovarianceUpdate::Standard,
             landmark_init: LandmarkInit::CrossCovariance,
             association: Association::KnownIds,
+            innovation_gate: None,
         }
     }
 }

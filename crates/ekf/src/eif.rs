@@ -57,6 +57,12 @@ impl EifSlam {
         initial_cov: Matrix3<Real>,
         config: FilterConfig,
     ) -> Result<Self, FilterError> {
+        if config.innovation_gate.is_some() {
+            return Err(FilterError::UnsupportedConfig {
+                filter: crate::FilterKind::Eif.name(),
+                what: "the innovation gate",
+            });
+        }
         // the covariance-form filter validates the configuration, pose and covariance the same way
         let ekf = crate::EkfSlam::new(initial_pose, initial_cov, config)?;
         let cov = ekf.cov().clone();

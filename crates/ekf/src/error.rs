@@ -43,6 +43,9 @@ pub enum FilterError {
     /// A car control with a wheel base that is not positive, or a dimension that is not finite.
     #[error("step {step}: the car's wheel base must be positive and its dimensions finite")]
     InvalidCar { step: u64 },
+    /// The innovation gate's significance is not in (0, 1).
+    #[error("innovation gate alpha = {alpha}: must be in (0, 1)")]
+    InvalidInnovationGate { alpha: f64 },
     /// A velocity control with a negative time step.
     #[error("step {step}: time step dt = {dt} is negative")]
     NegativeTimeStep { step: u64, dt: f64 },

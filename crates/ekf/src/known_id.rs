@@ -94,10 +94,9 @@ pub(crate) fn report(
         .iter()
         .zip(outcomes.iter().zip(innovations))
         .map(|(o, (&outcome, innovation))| {
-            let innovation = if outcome == Outcome::Updated {
-                *innovation
-            } else {
-                None
+            let innovation = match outcome {
+                Outcome::Updated | Outcome::Rejected(RejectReason::InnovationGate) => *innovation,
+                _ => None,
             };
             ObservationReport {
                 id: o.id,
@@ -118,6 +117,10 @@ pub(crate) fn report(
         rejected: outcomes
             .iter()
             .filter(|o| matches!(o, Outcome::Rejected(_)))
+            .count(),
+        gated: outcomes
+            .iter()
+            .filter(|o| **o == Outcome::Rejected(RejectReason::InnovationGate))
             .count(),
         initialised: new.len(),
     }

@@ -54,8 +54,8 @@ mod update;
 mod validate;
 
 pub use config::{
-    AnonymousAssociation, Association, Control, CovarianceUpdate, FilterConfig, LandmarkInit,
-    Measurement, MeasurementNoise, MotionNoise, Observation, UpdateMode, ViewLimits,
+    AnonymousAssociation, Association, Control, CovarianceUpdate, FilterConfig, InnovationGate,
+    LandmarkInit, Measurement, MeasurementNoise, MotionNoise, Observation, UpdateMode, ViewLimits,
 };
 pub use eif::EifSlam;
 pub use error::FilterError;
@@ -65,6 +65,7 @@ pub use filter::EkfSlam;
 pub use ideal::IdealEkf;
 pub use iekf::IekfSlam;
 pub use kind::{FilterKind, ParseFilterKindError};
+pub use models::CarGeometry;
 pub use oc::OcEkf;
 pub use report::{
     AssociationDecision, AssociationReport, CovarianceChange, LandmarkStatus, ObservationReport,

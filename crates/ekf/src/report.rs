@@ -12,6 +12,9 @@ pub enum RejectReason {
     DuplicateInStep,
     /// Association without ids left it unpaired and too close to a mapped landmark to start a new one.
     Association(Rejection),
+    /// Its NIS exceeded the innovation gate ([`crate::InnovationGate`]): a gross outlier. The report keeps the
+    /// innovation, `S` and NIS it was gated on.
+    InnovationGate,
 }
 
 /// What happened to one observation.
@@ -31,7 +34,8 @@ pub struct ObservationReport {
     /// The landmark's slot (index into [`crate::EkfSlam::landmark_ids`]) when it is in the state.
     pub slot: Option<usize>,
     pub outcome: Outcome,
-    /// `nu = z - h(x)`, bearing wrapped; only for [`Outcome::Updated`].
+    /// `nu = z - h(x)`, bearing wrapped; for [`Outcome::Updated`], and for an observation rejected by the
+    /// innovation gate the innovation it was gated on (`innovation_cov` and `nis` likewise).
     pub innovation: Option<Vector2<Real>>,
     /// `S = H Sigma H^T + Q` (in batch mode the observation's 2x2 block of the stacked `S`).
     pub innovation_cov: Option<Matrix2<Real>>,
@@ -48,8 +52,10 @@ pub struct UpdateReport {
     pub stacked_nis: Option<Real>,
     /// `2k`, the degrees of freedom of `stacked_nis`.
     pub stacked_dof: usize,
-    /// Number of observations rejected.
+    /// Number of observations rejected (those the innovation gate rejected included).
     pub rejected: usize,
+    /// Number of observations the innovation gate rejected ([`RejectReason::InnovationGate`]).
+    pub gated: usize,
     /// Number of landmarks added to the state.
     pub initialised: usize,
     /// What association without ids decided (`None` with known ids).

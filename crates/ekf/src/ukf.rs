@@ -126,6 +126,12 @@ impl UkfSlam {
                 what: "the landmark prior (Freiburg course) initialisation",
             });
         }
+        if config.innovation_gate.is_some() {
+            return Err(FilterError::UnsupportedConfig {
+                filter: FilterKind::Ukf.name(),
+                what: "the innovation gate",
+            });
+        }
         let ekf = crate::EkfSlam::new(initial_pose, initial_cov, config)?; // validates alike
         Ok(Self {
             config,

@@ -2,14 +2,19 @@
 //! landmarks with them), the initialisation of the new landmarks, then the commit. Every step that can fail
 //! runs before the commit, so an error leaves the state as it was.
 
-use crate::correction::{LowRank, PriorCov};
+use crate::correction::{LowRank, PriorCov, h_times};
 use crate::corrector::{CorrectionContext, Corrector, Used};
 use crate::initialise::initialise;
 use crate::known_id::{self, Innovation};
 use crate::linearisation::MeasurementLinearisation;
+use crate::nees::chi2_quantile;
 use crate::report::LastChange;
 use crate::state::SlamState;
-use crate::{FilterConfig, FilterError, LandmarkInit, Observation, Real, UpdateReport};
+use crate::symmetric::symmetrised;
+use crate::{
+    FilterConfig, FilterError, InnovationGate, LandmarkInit, Observation, Outcome, Real,
+    RejectReason, UpdateReport,
+};
 
 /// How a variant updates: where it linearises and how it folds the observations into the state.
 pub(crate) struct Update<'a> {
@@ -31,10 +36,19 @@ pub(crate) fn update(
     let step = state.step;
     let n = state.mean.len();
     let Associated {
-        known_id: associated,
-        reobserved,
+        known_id: mut associated,
+        mut reobserved,
         new,
     } = associate(state, obs)?;
+    let mut innovations: Vec<Option<Innovation>> = vec![None; obs.len()];
+    if let Some(gate) = config.innovation_gate {
+        let gated = gate_innovations(state, config, obs, how, &reobserved, gate, &mut innovations)?;
+        reobserved.retain(|u| !gated.contains(&u.index));
+        associated.reobserved.retain(|u| !gated.contains(&u.index));
+        for &index in &gated {
+            associated.outcomes[index] = Outcome::Rejected(RejectReason::InnovationGate);
+        }
+    }
 
     // Re-observations correct first; in Prior mode new landmarks join that correction.
     let (corrected, prior_variance) = match config.landmark_init {
@@ -58,7 +72,6 @@ pub(crate) fn update(
     );
     let mut mean = state.mean.clone().resize_vertically(dim, 0.0);
     let mut correction = LowRank::new(dim, config.covariance_update);
-    let mut innovations: Vec<Option<Innovation>> = vec![None; obs.len()];
     let ctx = CorrectionContext {
         obs,
         lin: how.lin,
@@ -138,4 +151,45 @@ fn associate(state: &SlamState, obs: &[Observation]) -> Result<Associated, Filte
             .collect(),
         known_id: associated,
     })
+}
+
+/// The re-observations whose NIS against the state before the update, with the variant's `H` and `Q`, exceeds
+/// `chi2_2(1 - alpha)` (their indices); records the innovation, `S` and NIS of each one gated out.
+fn gate_innovations(
+    state: &SlamState,
+    config: &FilterConfig,
+    obs: &[Observation],
+    how: &Update<'_>,
+    reobserved: &[Used],
+    gate: InnovationGate,
+    innovations: &mut [Option<Innovation>],
+) -> Result<Vec<usize>, FilterError> {
+    let threshold = chi2_quantile(2.0, 1.0 - gate.alpha);
+    let n = state.mean.len();
+    let prior = PriorCov::new(&state.cov, n, 0.0, reobserved.iter().map(Used::column));
+    let ctx = CorrectionContext {
+        obs,
+        lin: how.lin,
+        prior: &prior,
+        step: state.step,
+        mode: config.update_mode,
+        gain_scale: how.gain_scale,
+    };
+    let unchanged = LowRank::new(n, config.covariance_update);
+    let mut gated = Vec::new();
+    for u in reobserved {
+        let (nu, block, q) = ctx.linearise(&state.mean, u)?;
+        let b = unchanged.sigma_ht(&prior, &[block]); // B = Sigma H^T
+        let s = symmetrised(&(h_times(&[block], &b).fixed_view::<2, 2>(0, 0) + q)); // S = H B + Q
+        let chol = s.cholesky().ok_or(FilterError::NotPositiveDefinite {
+            step: state.step,
+            landmark: Some(u.id),
+        })?;
+        let nis = nu.dot(&chol.solve(&nu));
+        if nis > threshold {
+            gated.push(u.index);
+            innovations[u.index] = Some((nu, s, nis));
+        }
+    }
+    Ok(gated)
 }

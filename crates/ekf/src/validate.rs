@@ -83,6 +83,11 @@ pub(crate) fn validate_config(config: &FilterConfig) -> Result<(), FilterError> 
         }
         _ => None,
     };
+    if let Some(gate) = config.innovation_gate
+        && !(gate.alpha > 0.0 && gate.alpha < 1.0)
+    {
+        return Err(FilterError::InvalidInnovationGate { alpha: gate.alpha });
+    }
     if let LandmarkInit::Prior { variance } = config.landmark_init
         && !(variance.is_finite() && variance > 0.0)
     {

@@ -7,6 +7,7 @@ mod closed_form;
 mod course_exact;
 mod eif;
 mod iekf;
+mod innovation_gate;
 mod jacobians;
 mod jcbb_incremental;
 mod nees;

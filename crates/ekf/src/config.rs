@@ -166,8 +166,9 @@ pub enum Association {
     /// By the id each observation carries; an observation without id is rejected. No landmark management.
     KnownIds,
     /// Without ids (any id given is ignored): each scan is associated by [`crate::association`] (NN, GNN or JCBB)
-    /// and the map is managed by [`crate::landmarks`] (tentative, confirmed, removed). Only the standard
-    /// [`crate::EkfSlam`] offers it; [`crate::build_filter`] refuses it for the other variants.
+    /// and the map is managed by [`crate::landmarks`] (tentative, confirmed, removed). The standard
+    /// [`crate::EkfSlam`], [`crate::FejEkf`] and [`crate::OcEkf`] offer it
+    /// ([`crate::FilterKind::associates_without_ids`]); [`crate::build_filter`] refuses it for the others.
     Anonymous(AnonymousAssociation),
 }
 

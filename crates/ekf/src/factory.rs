@@ -19,8 +19,8 @@ use crate::{
 /// assert!((filter.pose() - Vector3::new(1.0, 0.0, 0.0)).amax() < 1e-12);
 /// // one step of additive noise on the prior
 /// assert!((filter.pose_cov()[(0, 0)] - 2e-4).abs() < 1e-15);
-/// // a real filter never takes the truth, and only the standard one associates without ids
-/// assert!(!filter.needs_truth() && !kind.associates_without_ids());
+/// // a real filter never takes the truth; FEJ associates without ids like the standard EKF
+/// assert!(!filter.needs_truth() && kind.associates_without_ids());
 /// # Ok::<(), Box<dyn std::error::Error>>(())
 /// ```
 pub fn build_filter(
@@ -32,7 +32,7 @@ pub fn build_filter(
     if !kind.associates_without_ids() && matches!(config.association, Association::Anonymous(_)) {
         return Err(FilterError::UnsupportedConfig {
             filter: kind.name(),
-            what: "association without ids (only the standard \"ekf\" variant associates and manages landmarks)",
+            what: "association without ids (only the \"ekf\", \"fej\" and \"oc\" variants associate and manage landmarks)",
         });
     }
     match kind {

@@ -25,7 +25,6 @@
 
 use std::collections::HashMap;
 
-use crate::corrector::OneStep;
 use crate::kind::FilterKind;
 use crate::linearisation::{
     Correcting, MeasurementLinearisation, MotionLinearisation, Moving, across_displacement,
@@ -134,8 +133,9 @@ impl Anchored {
         Ok(())
     }
 
-    /// The update with the measurement Jacobians `correction` gives from the anchors; records the point of each
-    /// landmark it initialised.
+    /// The update (by known ids or associating without them, as configured) with the measurement Jacobians
+    /// `correction` gives from the anchors; records the point of each landmark it initialised and drops the
+    /// points of those management removed.
     pub(crate) fn update(
         &mut self,
         obs: &[Observation],
@@ -148,8 +148,14 @@ impl Anchored {
             },
             correction,
         };
-        let report = self.inner.update_with(obs, &lin, &OneStep)?;
+        let report = self.inner.update_associating(obs, &lin)?;
         record_points(&mut self.points, &self.inner, &report, &self.propagated);
+        // a landmark that management removed leaves with its point (its id is never given again)
+        if let Some(association) = &report.association {
+            for id in &association.removed {
+                self.points.remove(id);
+            }
+        }
         Ok(report)
     }
 }

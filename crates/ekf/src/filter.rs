@@ -114,14 +114,7 @@ impl EkfSlam {
     /// confirms and removes landmarks, and reports each decision in [`UpdateReport::association`]. On error the
     /// state is unchanged.
     pub fn update(&mut self, obs: &[Observation]) -> Result<UpdateReport, FilterError> {
-        if let Some(mut anon) = self.anonymous.take() {
-            let report = self.update_anonymous(&mut anon, obs);
-            self.anonymous = Some(anon);
-            // association and removal change the state beyond one correction
-            self.last_change = None;
-            return report;
-        }
-        self.update_with(obs, &AtEstimate, &OneStep)
+        self.update_associating(obs, &AtEstimate)
     }
 
     /// Number of predictions so far (named in error messages).
@@ -188,6 +181,24 @@ impl EkfSlam {
         predict::predict(&mut self.state, &self.config, u, linearisation)
     }
 
+    /// The update as configured, by known ids or associating without them, with the correction's measurement
+    /// Jacobians where `lin` says (the entry point of the variants that associate: FEJ, OC). Association itself
+    /// tests compatibility with the Jacobians at the estimate.
+    pub(crate) fn update_associating(
+        &mut self,
+        obs: &[Observation],
+        lin: &dyn MeasurementLinearisation,
+    ) -> Result<UpdateReport, FilterError> {
+        if let Some(mut anon) = self.anonymous.take() {
+            let report = self.update_anonymous(&mut anon, obs, lin);
+            self.anonymous = Some(anon);
+            // association and removal change the state beyond one correction
+            self.last_change = None;
+            return report;
+        }
+        self.update_with(obs, lin, &OneStep)
+    }
+
     /// The update by known ids with the measurement Jacobians where `lin` says, folded in by `corrector` (the
     /// variants' entry point).
     pub(crate) fn update_with(
@@ -218,21 +229,23 @@ impl EkfSlam {
         Ok(report)
     }
 
-    /// The update of an anonymous filter (module `anonymous`); `anon` is this filter's, taken out for the call.
+    /// The update of an anonymous filter (module `anonymous`), correcting with the Jacobians `lin` gives;
+    /// `anon` is this filter's, taken out for the call.
     fn update_anonymous(
         &mut self,
         anon: &mut Anonymous,
         obs: &[Observation],
+        lin: &dyn MeasurementLinearisation,
     ) -> Result<UpdateReport, FilterError> {
         if obs.is_empty() {
-            let mut report = self.update_with(obs, &AtEstimate, &OneStep)?;
+            let mut report = self.update_with(obs, lin, &OneStep)?;
             report.association = Some(anonymous::no_scan());
             return Ok(report);
         }
         let s = &self.state;
         let plan = anon.plan(&s.mean, s.cov.lower(), &s.ids, obs, s.step)?;
         let kept = self.state.clone();
-        let mut report = self.update_with(&plan.observations, &AtEstimate, &OneStep)?;
+        let mut report = self.update_with(&plan.observations, lin, &OneStep)?;
         if !plan.removed_slots.is_empty()
             && let Err(e) = self.state.remove_slots(&plan.removed_slots)
         {

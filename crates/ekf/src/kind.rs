@@ -57,10 +57,14 @@ impl FilterKind {
     }
 
     /// Whether the variant associates observations without ids and manages its landmarks
-    /// ([`crate::Association::Anonymous`]): only the standard EKF does. [`crate::build_filter`] refuses that
-    /// association for every other variant, and a scenario's validation asks this same question.
+    /// ([`crate::Association::Anonymous`]): the standard EKF, and the FEJ- and OC-EKF, which wrap it (their
+    /// recorded points exist from a landmark's initialisation on and leave with it). [`crate::build_filter`]
+    /// refuses that association for every other variant, and a scenario's validation asks this same question.
     pub fn associates_without_ids(self) -> bool {
-        matches!(self, FilterKind::Standard)
+        matches!(
+            self,
+            FilterKind::Standard | FilterKind::Fej | FilterKind::Oc
+        )
     }
 
     /// Other names a variant is known by.
@@ -122,10 +126,13 @@ mod tests {
     }
 
     #[test]
-    fn only_the_standard_filter_associates_without_ids() {
+    fn the_standard_fej_and_oc_filters_associate_without_ids() {
         let without_ids: Vec<FilterKind> = (FilterKind::ALL.into_iter())
             .filter(|k| k.associates_without_ids())
             .collect();
-        assert_eq!(without_ids, [FilterKind::Standard]);
+        assert_eq!(
+            without_ids,
+            [FilterKind::Standard, FilterKind::Fej, FilterKind::Oc]
+        );
     }
 }

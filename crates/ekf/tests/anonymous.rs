@@ -265,8 +265,10 @@ fn variants_that_cannot_associate_without_ids_are_refused() {
             config(anonymous(Method::Jcbb)),
         );
         match (kind, built) {
-            (FilterKind::Standard, Ok(_)) => {}
-            (FilterKind::Standard, Err(e)) => panic!("ekf refused: {e}"),
+            (FilterKind::Standard | FilterKind::Fej | FilterKind::Oc, Ok(_)) => {}
+            (FilterKind::Standard | FilterKind::Fej | FilterKind::Oc, Err(e)) => {
+                panic!("{kind} refused: {e}")
+            }
             (_, Err(FilterError::UnsupportedConfig { what, .. })) => {
                 assert!(what.contains("without ids"), "{what}")
             }

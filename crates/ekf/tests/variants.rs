@@ -721,3 +721,141 @@ fn every_variant_reports_bad_input_as_an_error() {
         assert_eq!(f.step(), 0, "{kind}");
     }
 }
+
+/// FEJ and OC associate without ids (NN and JCBB) on a random world with clutter and duplicate returns: their
+/// pairings are right (a paired observation's true id is the one whose sighting created the landmark, for all
+/// but 2 % of the pairings), a landmark that management removes takes its recorded point with it,
+/// and they keep their information property: an update never adds information along the unobservable
+/// directions `N` (it leaves it as it was, or lowers it when a removed landmark is marginalised out), nor does
+/// a prediction.
+#[test]
+fn fej_and_oc_associate_without_ids_and_gain_no_information_along_n() {
+    use ekfslam_ekf::association::{AssociationConfig, Method};
+    use ekfslam_ekf::{AnonymousAssociation, Association, AssociationDecision};
+
+    for method in [Method::NearestNeighbour, Method::Jcbb] {
+        for update_mode in [UpdateMode::Sequential, UpdateMode::Batch] {
+            let config = FilterConfig {
+                update_mode,
+                association: Association::Anonymous(AnonymousAssociation {
+                    association: AssociationConfig::new(method),
+                    management: ekfslam_ekf::landmarks::ManagementConfig::default(),
+                    view: ekfslam_ekf::ViewLimits {
+                        min_range: 0.2,
+                        max_range: 5.4,
+                        fov: std::f64::consts::TAU,
+                    },
+                }),
+                ..alpha_config(ControlKind::Velocity)
+            };
+            let mut fej = FejEkf::new(Vector3::zeros(), p0(), config).unwrap();
+            let mut oc = OcEkf::new(Vector3::zeros(), p0(), config).unwrap();
+            let mut run = RandomRun::new(91, 10, MeasurementKind::Mixed, ControlKind::Velocity);
+            let fej_info = |f: &FejEkf| {
+                information_along_n(f, &f.propagated_pose().xy(), |id| {
+                    f.first_estimate(id).unwrap()
+                })
+            };
+            let oc_info = |f: &OcEkf| {
+                information_along_n(f, &f.propagated_pose().xy(), |id| {
+                    f.nullspace_point(id).unwrap()
+                })
+            };
+            let scale = p0().try_inverse().unwrap().amax();
+            let mut created_by: [HashMap<u64, Option<u64>>; 2] = Default::default();
+            let (mut right, mut wrong, mut removed) = ([0; 2], [0; 2], Vec::new());
+            let (mut last_fej, mut last_oc) = (fej_info(&fej), oc_info(&oc));
+            for t in 0..150 {
+                let u = run.control();
+                fej.predict(&u).unwrap();
+                oc.predict(&u).unwrap();
+                let predicted = [fej_info(&fej), oc_info(&oc)];
+                let obs = run.observe();
+                let reports = [
+                    SlamFilter::update(&mut fej, &obs).unwrap(),
+                    SlamFilter::update(&mut oc, &obs).unwrap(),
+                ];
+                let updated = [fej_info(&fej), oc_info(&oc)];
+                let what = format!("{method:?} {update_mode:?} step {t}");
+                for v in 0..2 {
+                    let a = reports[v]
+                        .association
+                        .as_ref()
+                        .expect("an association report");
+                    for (o, d) in obs.iter().zip(&a.decisions) {
+                        match *d {
+                            AssociationDecision::New { landmark, .. } => {
+                                created_by[v].insert(landmark, o.id);
+                            }
+                            // the clutter return stands still relative to the robot: when it moved
+                            // little, the landmark it made is seen again, and no true landmark is at stake
+                            AssociationDecision::Paired { landmark, .. } => {
+                                match (created_by[v][&landmark], o.id) {
+                                    (None, None) => {}
+                                    (by, id) if by == id => right[v] += 1,
+                                    _ => wrong[v] += 1,
+                                }
+                            }
+                            AssociationDecision::Rejected(_) => {}
+                        }
+                    }
+                    if v == 0 {
+                        removed.extend(a.removed.iter().copied());
+                    }
+                    let last = [last_fej, last_oc][v];
+                    let by_prediction =
+                        (predicted[v] - last).symmetric_eigen().eigenvalues.max() / scale;
+                    assert!(
+                        by_prediction < 1e-7,
+                        "{what}: filter {v}: prediction added {by_prediction:e}"
+                    );
+                    let by_update = (updated[v] - predicted[v])
+                        .symmetric_eigen()
+                        .eigenvalues
+                        .max()
+                        / scale;
+                    assert!(
+                        by_update < 1e-7,
+                        "{what}: filter {v}: update added {by_update:e}"
+                    );
+                    if a.removed.is_empty() {
+                        let change = (updated[v] - predicted[v]).amax() / scale;
+                        assert!(
+                            change < 1e-7,
+                            "{what}: filter {v}: update changed it by {change:e}"
+                        );
+                    }
+                }
+                (last_fej, last_oc) = (updated[0], updated[1]);
+            }
+            let what = format!("{method:?} {update_mode:?}");
+            for v in 0..2 {
+                assert!(
+                    right[v] > 150,
+                    "{what}: filter {v}: {} right pairings",
+                    right[v]
+                );
+                assert!(
+                    wrong[v] * 50 <= right[v],
+                    "{what}: filter {v}: {} wrong of {}",
+                    wrong[v],
+                    right[v]
+                );
+            }
+            assert!(
+                !removed.is_empty(),
+                "{what}: the run removes landmarks (clutter)"
+            );
+            for id in removed {
+                assert_eq!(
+                    fej.first_estimate(id),
+                    None,
+                    "{what}: removed {id} kept its point"
+                );
+            }
+            for &id in SlamFilter::landmark_ids(&fej) {
+                assert!(fej.first_estimate(id).is_some());
+            }
+        }
+    }
+}

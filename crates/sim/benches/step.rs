@@ -2,7 +2,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use ekfslam_sim::{
-    Control, LandmarkLayout, MeasurementKind, NoiseMode, Obstacle, Pose2, RobotConfig,
+    Control, LandmarkLayout, MeasurementKind, NoiseMode, Obstacle, Pose2, RobotConfig, RobotModel,
     SensorConfig, SimConfig, Simulator, WorldConfig,
 };
 use std::hint::black_box;
@@ -44,6 +44,7 @@ fn config() -> SimConfig {
             initial_cov: [[0.0; 3]; 3],
             alphas: [0.01, 0.001, 0.001, 0.01, 0.001, 0.001],
             noise: NoiseMode::Actuation,
+            model: RobotModel::Velocity,
         },
         sensor: SensorConfig {
             kind: MeasurementKind::RangeBearing,

@@ -2,6 +2,7 @@
 //! (Checks that do need it — the robot's start against the obstacles, landmarks inside obstacles — live in
 //! [`crate::world`].)
 
+use crate::car::Car;
 use crate::error::SimError;
 use crate::{Pose2, Real};
 use std::f64::consts::TAU;
@@ -67,9 +68,21 @@ pub struct WorldConfig {
     pub landmarks: LandmarkLayout,
 }
 
-/// The robot: a disc of `radius` moved by the velocity motion model with noise `alphas`.
+/// How the robot moves.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum RobotModel {
+    /// The velocity motion model of Probabilistic Robotics, noise from [`RobotConfig::alphas`].
+    #[default]
+    Velocity,
+    /// An Ackermann car ([`Car`]), its pose at the laser, noise on its encoder speed and steering (the alphas
+    /// are not used).
+    Ackermann(Car),
+}
+
+/// The robot: a disc of `radius` moved by its model (the velocity model with noise `alphas`, or a car).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RobotConfig {
+    /// The disc that collides with walls and obstacles, centred on the pose (for a car: at its laser).
     pub radius: Real,
     /// μ0, the pose the filter is told the robot starts at.
     pub initial_pose: Pose2,
@@ -79,8 +92,9 @@ pub struct RobotConfig {
     /// α1…α6 of Probabilistic Robotics table 5.3; each pair weighs v² and ω² into a *variance*:
     /// var(v̂) = α1 v² + α2 ω², var(ω̂) = α3 v² + α4 ω², var(γ̂) = α5 v² + α6 ω².
     pub alphas: [Real; 6],
-    /// Where the α-noise enters: the motion (the truth) or the odometry reading (what the filter is told).
+    /// Where the motion noise enters: the motion (the truth) or the odometry reading (what the filter is told).
     pub noise: NoiseMode,
+    pub model: RobotModel,
 }
 
 /// Where the motion noise enters. Both modes draw the same three normals per step from the motion stream and
@@ -387,6 +401,8 @@ pub enum Rule {
     Positive,
     /// In (0, max].
     PositiveUpTo(Real),
+    /// In (0, max).
+    PositiveBelow(Real),
     /// In [0, max].
     Within(Real),
     /// At least min (an integer count such as a period).
@@ -404,6 +420,7 @@ impl Rule {
                 Rule::NonNegative => value >= 0.0,
                 Rule::Positive => value > 0.0,
                 Rule::PositiveUpTo(max) => value > 0.0 && value <= max,
+                Rule::PositiveBelow(max) => value > 0.0 && value < max,
                 Rule::Within(max) => (0.0..=max).contains(&value),
                 Rule::AtLeast(min) => value >= min,
                 // A bound computed in another unit may carry a last-bit error: 1e-12 relative slack.
@@ -419,6 +436,7 @@ impl Rule {
             Rule::NonNegative => "must be >= 0".into(),
             Rule::Positive => "must be > 0".into(),
             Rule::PositiveUpTo(max) => format!("must be in (0, {}]", round_bound(max * scale)),
+            Rule::PositiveBelow(max) => format!("must be in (0, {})", round_bound(max * scale)),
             Rule::Within(max) => format!("must be in [0, {}]", round_bound(max * scale)),
             Rule::AtLeast(min) => format!("must be >= {}", round_bound(min * scale)),
             Rule::MagnitudeAtMost(max) => {
@@ -482,6 +500,16 @@ impl RobotConfig {
 
     fn validate_fields(&self) -> Result<(), SimError> {
         first_violation("robot", Self::RULES, self)?;
+        if let RobotModel::Ackermann(car) = &self.model {
+            first_violation("robot.car", Car::RULES, car)?;
+            if car.max_steering.tan() * car.encoder_offset.abs() >= car.wheel_base {
+                return Err(invalid(
+                    "robot.car.max_steering",
+                    car.max_steering,
+                    "must keep tan(max_steering) |encoder_offset| < wheel_base (beyond it the encoder wheel stands still)",
+                ));
+            }
+        }
         if !self.initial_cov.iter().flatten().all(|v| v.is_finite()) {
             return Err(SimError::InitialCovNotPsd {
                 reason: "it has a non-finite entry".into(),
@@ -489,6 +517,47 @@ impl RobotConfig {
         }
         Ok(())
     }
+}
+
+impl Car {
+    /// The car's single-field rules (the steering lock against the encoder wheel is checked with the robot).
+    pub const RULES: &'static [FieldRule<Car>] = &[
+        FieldRule {
+            field: "wheel_base",
+            rule: Rule::Positive,
+            values: |c| vec![c.wheel_base],
+        },
+        FieldRule {
+            field: "encoder_offset",
+            rule: Rule::Finite,
+            values: |c| vec![c.encoder_offset],
+        },
+        FieldRule {
+            field: "laser_ahead",
+            rule: Rule::Finite,
+            values: |c| vec![c.laser_ahead],
+        },
+        FieldRule {
+            field: "laser_sideways",
+            rule: Rule::Finite,
+            values: |c| vec![c.laser_sideways],
+        },
+        FieldRule {
+            field: "max_steering",
+            rule: Rule::PositiveBelow(std::f64::consts::FRAC_PI_2),
+            values: |c| vec![c.max_steering],
+        },
+        FieldRule {
+            field: "sigma_speed",
+            rule: Rule::NonNegative,
+            values: |c| vec![c.sigma_speed],
+        },
+        FieldRule {
+            field: "sigma_steering",
+            rule: Rule::NonNegative,
+            values: |c| vec![c.sigma_steering],
+        },
+    ];
 }
 
 impl SensorConfig {

@@ -1,5 +1,6 @@
 //! The world simulator of the ekfslam testbench: a 2D arena with walls, obstacles and point landmarks
-//! (rapier2d colliders), a circular robot moved by the noisy velocity motion model, a range-bearing (or
+//! (rapier2d colliders), a circular robot moved by the noisy velocity motion model (or an Ackermann car,
+//! [`RobotModel::Ackermann`]), a range-bearing (or
 //! Cartesian) sensor with occlusion, misses and clutter, and plans with controllers that steer from a pose the
 //! caller supplies.
 //!
@@ -12,6 +13,7 @@
 //! split into independent named ChaCha streams ([`RngStream`]), so that changing the sensor never changes the
 //! motion noise and the same seed gives bit-identical results.
 
+mod car;
 mod config;
 mod error;
 mod landmarks;
@@ -22,17 +24,18 @@ mod sensor;
 mod simulator;
 mod world;
 
+pub use car::{Car, CarCommand, car_motion};
 pub use config::{
     FieldRule, Landmark, LandmarkLayout, MAX_ARENA_COORDINATE, MAX_CLUTTER_RATE, MAX_LANDMARKS,
-    MIN_ROBOT_RADIUS, MeasurementKind, NoiseMode, Obstacle, RobotConfig, Rule, SensorConfig,
-    SimConfig, WorldConfig,
+    MIN_ROBOT_RADIUS, MeasurementKind, NoiseMode, Obstacle, RobotConfig, RobotModel, Rule,
+    SensorConfig, SimConfig, WorldConfig,
 };
 pub use error::{PoseSource, SimError};
 pub use landmarks::ring_band;
 pub use motion::{Odometry, arc_motion, motion_noise_variances};
 pub use rng::RngStream;
 pub use sensor::{Detection, DetectionSource, Measurement, Scan};
-pub use simulator::{Simulator, StepResult};
+pub use simulator::{CarStep, Simulator, StepResult};
 
 /// The scalar type of the whole workspace.
 pub type Real = f64;

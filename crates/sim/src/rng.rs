@@ -7,7 +7,7 @@ use rand_chacha::ChaCha12Rng;
 /// The independent random streams of one simulation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum RngStream {
-    /// Velocity-model noise (v̂, ω̂, γ̂), three draws per step.
+    /// Motion noise: the velocity model's (v̂, ω̂, γ̂), three draws per step; a car's (speed, steering), two.
     Motion,
     /// Detection draws and measurement noise, a fixed number per landmark per scan.
     Sensor,

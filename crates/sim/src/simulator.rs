@@ -1,6 +1,7 @@
 //! The simulator: truth pose, noisy motion with collisions, scans.
 
-use crate::config::{Landmark, NoiseMode, SimConfig};
+use crate::car::{Car, CarCommand, car_motion};
+use crate::config::{Landmark, NoiseMode, RobotModel, SimConfig};
 use crate::error::{PoseSource, SimError};
 use crate::motion::{Odometry, arc_motion, motion_noise_variances};
 use crate::rng::RngStream;
@@ -27,6 +28,21 @@ pub struct StepResult {
     pub odometry: Odometry,
     /// Whether a wall or obstacle stopped the motion this step.
     pub bumped: bool,
+    /// For a car ([`crate::RobotModel::Ackermann`]): its command as executed and as read. `applied` and
+    /// `odometry` then hold the unicycle its rear axle centre drove ([`crate::Car::axle_motion`]), `gamma` 0;
+    /// the filter's control is the reading, with the car model. `None` for the velocity robot.
+    pub car: Option<CarStep>,
+}
+
+/// A car's step: what it executed and what it read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CarStep {
+    /// The command the car executed (before any collision cut it short), the steering held at its lock: the
+    /// perturbed command with actuation noise, the command itself with odometry noise.
+    pub executed: CarCommand,
+    /// What the filter should be told: the command with actuation noise, the noisy reading of the executed
+    /// command (encoder speed and steering) with odometry noise.
+    pub reading: CarCommand,
 }
 
 /// A simulated world with one robot. Deterministic: the same config and seed give bit-identical results.
@@ -127,11 +143,17 @@ impl Simulator {
     /// the exact arc of the executed command and stops just short of the first wall or obstacle in its way, and
     /// the heading turns by (ω + γ)·dt of the executed command — in full even after a bump, since a disc turns
     /// freely against a wall. Non-finite command components are taken as 0.
+    ///
+    /// A car robot ([`RobotModel::Ackermann`]) is driven by the car command whose rear axle centre drives `u`
+    /// ([`Car::command_for`]; see [`Self::drive`]).
     pub fn step(&mut self, u: Control) -> StepResult {
         let u = Control {
             v: finite_or_zero(u.v),
             omega: finite_or_zero(u.omega),
         };
+        if let RobotModel::Ackermann(car) = self.config.robot.model {
+            return self.drive_car(&car, car.command_for(u));
+        }
         let dt = self.config.dt;
         let (applied, gamma, odometry) = self.perturb(u);
         let start = self.pose;
@@ -157,6 +179,74 @@ impl Simulator {
             gamma,
             odometry,
             bumped: sweep.bumped,
+            car: None,
+        }
+    }
+
+    /// One `dt` of a car robot's motion under the command `c` (encoder speed, steering; non-finite components
+    /// taken as 0, the steering held at the lock). The noise (two normal draws per step from the motion stream,
+    /// scaled by `sigma_speed` and `sigma_steering`) perturbs the executed command (actuation noise, the
+    /// steering held at the lock again) or the reading (odometry noise); the car moves by [`car_motion`], its
+    /// disc swept along the step's chord and stopped short of what it would hit, its heading turned in full.
+    /// The velocity robot has no car: `None` (it is driven by [`Self::step`]).
+    pub fn drive(&mut self, c: CarCommand) -> Option<StepResult> {
+        let RobotModel::Ackermann(car) = self.config.robot.model else {
+            return None;
+        };
+        let c = CarCommand {
+            speed: finite_or_zero(c.speed),
+            steering: finite_or_zero(c.steering),
+        };
+        Some(self.drive_car(&car, c))
+    }
+
+    fn drive_car(&mut self, car: &Car, command: CarCommand) -> StepResult {
+        let dt = self.config.dt;
+        let command = car.locked(command);
+        let (executed, reading) = if self.config.noise_free {
+            (command, command)
+        } else {
+            let mut eps = |sigma: Real| -> Real {
+                let n: Real = StandardNormal.sample(&mut self.motion_rng);
+                sigma * n
+            };
+            let noisy = CarCommand {
+                speed: command.speed + eps(car.sigma_speed),
+                steering: command.steering + eps(car.sigma_steering),
+            };
+            match self.config.robot.noise {
+                NoiseMode::Actuation => (car.locked(noisy), command),
+                NoiseMode::Odometry => (command, noisy),
+            }
+        };
+        let start = self.pose;
+        let end = car_motion(start, car, executed, dt);
+        let turn = wrap_angle(end.theta - start.theta);
+        let (dx, dy) = (end.x - start.x, end.y - start.y);
+        let sweep = self
+            .world
+            .sweep(start, turn, |s| [start.x + s * dx, start.y + s * dy]);
+        let [x, y] = sweep.position;
+        self.pose = Pose2 {
+            x,
+            y,
+            theta: end.theta,
+        };
+        self.world.set_robot_pose(self.pose);
+        self.step_index += 1;
+        let axle = |c: CarCommand| car.axle_motion(c);
+        let read = axle(reading);
+        StepResult {
+            pose: self.pose,
+            applied: axle(executed),
+            gamma: 0.0,
+            odometry: Odometry {
+                v: read.v,
+                omega: read.omega,
+                gamma: 0.0,
+            },
+            bumped: sweep.bumped,
+            car: Some(CarStep { executed, reading }),
         }
     }
 

@@ -1,6 +1,7 @@
 //! Integration tests of the simulator, in one test binary.
 
 mod alloc;
+mod car;
 mod config_errors;
 mod determinism;
 mod landmarks;

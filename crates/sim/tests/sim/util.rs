@@ -2,7 +2,7 @@
 
 use ekfslam_sim::{
     Landmark, LandmarkLayout, MeasurementKind, NoiseMode, Obstacle, Pose2, Real, RobotConfig,
-    SensorConfig, SimConfig, Simulator, WorldConfig,
+    RobotModel, SensorConfig, SimConfig, Simulator, WorldConfig,
 };
 
 /// A 10 m × 10 m arena centred on the origin, a few landmarks, a 0.2 m robot at the origin facing +x, mild
@@ -25,6 +25,7 @@ pub fn base_config() -> SimConfig {
             initial_cov: [[0.0; 3]; 3],
             alphas: [0.01, 0.001, 0.001, 0.01, 0.001, 0.001],
             noise: NoiseMode::Actuation,
+            model: RobotModel::Velocity,
         },
         sensor: SensorConfig {
             kind: MeasurementKind::RangeBearing,

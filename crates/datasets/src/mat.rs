@@ -401,6 +401,31 @@ mod tests {
         );
     }
 
+    /// A cell holding a cell holding a cell ... one level deeper than [`MAX_DEPTH`]: an error, not a stack
+    /// overflow; one level less reads.
+    #[test]
+    fn cells_nested_too_deep_are_an_error() {
+        let nested = |levels: usize| {
+            let mut inner = double_matrix("", 1, 1, &[7.0])[8..].to_vec();
+            for _ in 0..levels {
+                let mut body = element(6, &[1, 0, 0, 0, 0, 0, 0, 0]);
+                body.extend(element(
+                    5,
+                    &[1i32.to_le_bytes(), 1i32.to_le_bytes()].concat(),
+                ));
+                body.extend(element(1, b""));
+                body.extend(element(MI_MATRIX, &inner));
+                inner = body;
+            }
+            let mut file = header();
+            file.extend(element(MI_MATRIX, &inner));
+            parse(&file, "t.mat")
+        };
+        assert!(nested(MAX_DEPTH).is_ok());
+        let err = nested(MAX_DEPTH + 1).unwrap_err();
+        assert!(err.message.contains("cells nested deeper than 8"), "{err}");
+    }
+
     #[test]
     fn a_big_endian_or_headerless_file_is_refused() {
         let mut file = header();

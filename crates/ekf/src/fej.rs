@@ -8,7 +8,10 @@
 //!
 //! - propagation, robot block: `G_k = [1 0 -dy; 0 1 dx; 0 0 1]` with `(dx, dy) = p_{k+1|k} - p_{k|k-1}`: the new
 //!   propagated position minus the PREVIOUS PROPAGATED position (not the corrected `p_{k|k}`; at the first step
-//!   the prior mean). The new propagated pose itself is the standard `g(x_{k|k}, u)`.
+//!   the prior mean). The new propagated pose itself is the standard `g(x_{k|k}, u)`. This is the robot block
+//!   of every motion model here, the car's included: each moves the pose's point by a rotation of a
+//!   robot-frame displacement, `p' = p + R(theta) d(u)`, so `dp'/dtheta = J (p' - p)` (for the car, the
+//!   laser's displacement; see [`crate::models::ackermann_motion`]).
 //! - propagation, noise Jacobian `V = dg/du`: at the current estimate `x_{k|k}`, as the standard EKF (it does
 //!   not enter the observability of the linearised system).
 //! - measurement `H` of a re-observed landmark: at the robot pose PROPAGATED for this step, `x_{k+1|k}` (the

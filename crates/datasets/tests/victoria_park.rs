@@ -272,3 +272,49 @@ fn equal_stamps_are_kept_and_counted_in_one_warning() {
         warnings[0].message
     );
 }
+
+/// The odometry as read, through the filter's car model (`a` = 3.78 m as published code has it), from the first
+/// GPS fix with a heading of 35.5 degrees, each sample held until the next: against the 4 465 GPS fixes within
+/// 30 ms of an odometry sample, the position's RMSE is the 149 m the data set's README reports. It pins the units
+/// (ms to s), the signs of speed and steering, and the model's use of `H`, `a` and `b`.
+#[test]
+fn the_odometry_dead_reckons_through_the_car_model_as_the_readme_reports() {
+    use ekfslam_ekf::{Vector3, models};
+    use victoria_park::car;
+
+    let log = victoria_park::read(&victoria_park_dir()).unwrap();
+    let geometry = models::CarGeometry {
+        wheel_base: car::WHEEL_BASE,
+        encoder_offset: car::ENCODER_OFFSET,
+        laser_ahead: car::LASER_AHEAD_PUBLISHED,
+        laser_sideways: car::LASER_SIDEWAYS,
+    };
+    let mut pose = Vector3::new(log.gps[0].x, log.gps[0].y, 35.5f64.to_radians());
+    let mut poses = Vec::with_capacity(log.odometry.len());
+    for (i, o) in log.odometry.iter().enumerate() {
+        poses.push(pose);
+        if let Some(next) = log.odometry.get(i + 1) {
+            pose =
+                models::ackermann_motion(&pose, o.speed, o.steering, next.time - o.time, &geometry)
+                    .pose;
+        }
+    }
+    let (mut squares, mut fixes) = (0.0, 0);
+    for fix in &log.gps {
+        let k = log.odometry.partition_point(|o| o.time < fix.time);
+        let nearest = [k.wrapping_sub(1), k]
+            .into_iter()
+            .filter(|&k| k < log.odometry.len())
+            .min_by(|&a, &b| {
+                let d = |k: usize| (log.odometry[k].time - fix.time).abs();
+                d(a).total_cmp(&d(b))
+            });
+        if let Some(k) = nearest.filter(|&k| (log.odometry[k].time - fix.time).abs() <= 0.030) {
+            squares += (poses[k].x - fix.x).powi(2) + (poses[k].y - fix.y).powi(2);
+            fixes += 1;
+        }
+    }
+    let rmse = (squares / fixes as f64).sqrt();
+    assert_eq!(fixes, 4_465);
+    assert_eq!(rmse.round(), 149.0, "RMSE {rmse}");
+}

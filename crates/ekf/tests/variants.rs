@@ -859,3 +859,72 @@ fn fej_and_oc_associate_without_ids_and_gain_no_information_along_n() {
         }
     }
 }
+
+/// The car's motion Jacobian as the variants take it: FEJ and OC across the propagated positions of the laser,
+/// the ideal EKF across its true positions. Read from the cross-covariance, each `G` maps the robot rows of the
+/// unobservable directions along, `G N_k = N_{k+1}` (to 1e-10 of `|N|`), with `N` at those same positions: the
+/// car's pose update is a rotation of a car-frame displacement of the laser point, like the unicycle's.
+#[test]
+fn the_car_motion_jacobian_maps_the_unobservable_directions_along_in_fej_oc_and_ideal() {
+    let config = alpha_config(ControlKind::Car);
+    let mut run = RandomRun::new(5, 12, MeasurementKind::RangeBearing, ControlKind::Car);
+    let mut fej = FejEkf::new(Vector3::zeros(), p0(), config).unwrap();
+    let mut oc = OcEkf::new(Vector3::zeros(), p0(), config).unwrap();
+    let mut ideal = IdealEkf::new(Vector3::zeros(), p0(), config).unwrap();
+    let truth_of = |run: &RandomRun, obs: &[Observation]| {
+        (obs.iter().filter_map(|o| o.id))
+            .map(|id| (id, run.landmarks[id as usize - 1]))
+            .collect::<HashMap<u64, Vector2<Real>>>()
+    };
+    let mut checked = 0;
+    for k in 0..100 {
+        let start = run.true_pose;
+        let u = run.control();
+        let end = run.true_pose;
+        let before = [fej.cov().clone(), oc.cov().clone(), ideal.cov().clone()];
+        let propagated = [fej.propagated_pose(), oc.propagated_pose()];
+        fej.predict(&u).unwrap();
+        oc.predict(&u).unwrap();
+        ideal
+            .supply_truth(TruthHint {
+                pose: start,
+                pose_after: Some(end),
+                landmarks: HashMap::new(),
+            })
+            .unwrap();
+        ideal.predict(&u).unwrap();
+        if fej.landmark_ids().len() >= 3 {
+            let ends = [
+                (propagated[0].xy(), fej.propagated_pose().xy(), fej.cov()),
+                (propagated[1].xy(), oc.propagated_pose().xy(), oc.cov()),
+                (start.xy(), end.xy(), ideal.cov()),
+            ];
+            for (v, (from, to, after)) in ends.into_iter().enumerate() {
+                let g = motion_jacobian_of(&before[v], after);
+                let (n_k, n_next) = (robot_directions(&from), robot_directions(&to));
+                let err = (g * n_k - n_next).amax() / n_next.amax();
+                assert!(
+                    err < 1e-10,
+                    "step {k}, filter {v}: G N_k - N_k+1 is {err:e} of |N|"
+                );
+            }
+            checked += 1;
+        }
+        let obs: Vec<Observation> = run
+            .observe()
+            .into_iter()
+            .filter(|o| o.id.is_some())
+            .collect();
+        SlamFilter::update(&mut fej, &obs).unwrap();
+        SlamFilter::update(&mut oc, &obs).unwrap();
+        ideal
+            .supply_truth(TruthHint {
+                pose: run.true_pose,
+                pose_after: None,
+                landmarks: truth_of(&run, &obs),
+            })
+            .unwrap();
+        SlamFilter::update(&mut ideal, &obs).unwrap();
+    }
+    assert!(checked > 50, "{checked} predictions checked");
+}

@@ -5,7 +5,7 @@
 //! - [`utias`]: the UTIAS Multi-Robot Cooperative Localization and Mapping dataset (MRCLAM), with a
 //!   [`utias::replay`] that turns its time-stamped streams into predict/update steps;
 //! - [`victoria_park`]: the Victoria Park car (Guivant and Nebot), three MATLAB MAT-files read by a focused
-//!   level-5 reader (numeric and cell arrays, zlib-compressed elements); read only.
+//!   level-5 reader (numeric and cell arrays, zlib-compressed elements), with a [`victoria_park::replay`].
 //!
 //! This crate only reads, writes and sequences records: turning them into controls and observations
 //! for a filter is the harness's business. Readers never panic: malformed input is a [`DatasetError`]

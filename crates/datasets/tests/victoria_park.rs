@@ -318,3 +318,87 @@ fn the_odometry_dead_reckons_through_the_car_model_as_the_readme_reports() {
     assert_eq!(fixes, 4_465);
     assert_eq!(rmse.round(), 149.0, "RMSE {rmse}");
 }
+
+/// The replay of the real data: every odometry stamp and every scan after the first sample is one step, the
+/// steps' `dt` add up to the odometry's span, each step predicts with the sample in force over its interval,
+/// and the scans before the first sample are skipped and reported.
+#[test]
+fn the_replay_interleaves_every_scan_with_the_odometry_in_force() {
+    let log = victoria_park::read(&victoria_park_dir()).unwrap();
+    let replay = victoria_park::replay(&log).unwrap();
+    let skipped = replay.skipped_before_first_odometry;
+    assert_eq!(skipped, log.scans.iter().filter(|s| s.time < 21.94).count());
+    assert!(skipped > 0 && replay.warnings.len() == 1);
+    let scans: Vec<usize> = replay.steps.iter().filter_map(|s| s.scan).collect();
+    assert_eq!(scans, (skipped..log.scans.len()).collect::<Vec<_>>());
+    let at_odometry = log.scans[skipped..]
+        .iter()
+        .filter(|s| log.odometry.iter().any(|o| o.time == s.time))
+        .count();
+    assert_eq!(
+        replay.steps.len(),
+        log.odometry.len() + log.scans.len() - skipped - at_odometry
+    );
+    let span: f64 = replay.steps.iter().map(|s| s.dt).sum();
+    assert!((span - (1570.54 - 21.94)).abs() < 1e-6, "{span}");
+    let first = replay.steps[0];
+    assert_eq!((first.time, first.dt, first.speed), (21.94, 0.0, 0.0));
+    let mut previous = first.time;
+    for step in &replay.steps[1..] {
+        assert!(step.dt >= 0.0 && (step.time - previous - step.dt).abs() < 1e-12);
+        // the sample in force over (previous, time]: the last one stamped at or before `previous`
+        let i = log.odometry.partition_point(|o| o.time <= previous) - 1;
+        assert_eq!(
+            (step.speed, step.steering),
+            (log.odometry[i].speed, log.odometry[i].steering)
+        );
+        previous = step.time;
+    }
+}
+
+#[test]
+fn a_scan_between_two_samples_splits_the_interval() {
+    use victoria_park::{Log, OdometrySample, Scan};
+    let sample = |time, speed| OdometrySample {
+        time,
+        speed,
+        steering: 0.1 * speed,
+    };
+    let scan = |time| Scan {
+        time,
+        detections: Vec::new(),
+    };
+    let log = Log {
+        odometry: vec![sample(1.0, 1.0), sample(1.025, 2.0), sample(1.05, 3.0)],
+        gps: Vec::new(),
+        scans: vec![scan(0.9), scan(1.01), scan(1.025), scan(1.06)],
+        warnings: Vec::new(),
+    };
+    let replay = victoria_park::replay(&log).unwrap();
+    let steps: Vec<(f64, f64, Option<usize>)> = replay
+        .steps
+        .iter()
+        .map(|s| ((s.dt * 1e3).round(), s.speed, s.scan))
+        .collect();
+    assert_eq!(
+        steps,
+        vec![
+            (0.0, 0.0, None),
+            (10.0, 1.0, Some(1)),
+            (15.0, 1.0, Some(2)),
+            (25.0, 2.0, None),
+            (10.0, 3.0, Some(3)),
+        ]
+    );
+    assert_eq!(replay.skipped_before_first_odometry, 1);
+    let empty = Log {
+        odometry: Vec::new(),
+        ..log
+    };
+    assert!(
+        victoria_park::replay(&empty)
+            .unwrap_err()
+            .message
+            .contains("no odometry sample")
+    );
+}

@@ -19,3 +19,4 @@ mod regressions;
 mod ukf;
 mod util;
 mod variants;
+mod variants_car_and_association;

@@ -10,6 +10,15 @@ pub enum Control {
     Velocity { v: Real, omega: Real, dt: Real },
     /// Rotate by `rot1`, translate by `trans`, rotate by `rot2` (Probabilistic Robotics odometry model).
     Odometry { rot1: Real, trans: Real, rot2: Real },
+    /// An Ackermann car's encoder speed `speed` (m/s) and steering angle `steering` (rad, positive left) held
+    /// for `dt` seconds, with the car's dimensions: [`crate::models::ackermann_motion`] (Guivant and Nebot),
+    /// the state at the laser.
+    Ackermann {
+        speed: Real,
+        steering: Real,
+        dt: Real,
+        car: crate::models::CarGeometry,
+    },
 }
 
 /// The motion noise the filter assumes.
@@ -21,7 +30,15 @@ pub enum MotionNoise {
     /// For [`Control::Odometry`]: `M = diag(a1 rot1^2 + a2 trans^2, a3 trans^2 + a4 (rot1^2 + rot2^2),
     /// a1 rot2^2 + a2 trans^2)` over `(rot1, trans, rot2)`, mapped as `V M V^T`.
     OdometryAlpha([Real; 4]),
-    /// A fixed `R` added to the robot block each prediction, for either control (the Freiburg exercise uses
+    /// For [`Control::Ackermann`]: `M = diag(sigma_speed^2, sigma_steering^2)` over the encoder speed (m/s) and
+    /// the steering angle (rad), the standard deviations of their errors over one step, mapped as `V M V^T`
+    /// with `V = dg/d(speed, steering)`. The speed's term does not vanish at rest: a standing car's pose
+    /// uncertainty grows by about `(sigma_speed dt)^2` per step.
+    Ackermann {
+        sigma_speed: Real,
+        sigma_steering: Real,
+    },
+    /// A fixed `R` added to the robot block each prediction, for any control (the Freiburg exercise uses
     /// `diag(0.1, 0.1, 0.01)`).
     Additive(Matrix3<Real>),
 }
@@ -149,8 +166,9 @@ pub enum Association {
     /// By the id each observation carries; an observation without id is rejected. No landmark management.
     KnownIds,
     /// Without ids (any id given is ignored): each scan is associated by [`crate::association`] (NN, GNN or JCBB)
-    /// and the map is managed by [`crate::landmarks`] (tentative, confirmed, removed). Only the standard
-    /// [`crate::EkfSlam`] offers it; [`crate::build_filter`] refuses it for the other variants.
+    /// and the map is managed by [`crate::landmarks`] (tentative, confirmed, removed). The standard
+    /// [`crate::EkfSlam`], [`crate::FejEkf`] and [`crate::OcEkf`] offer it
+    /// ([`crate::FilterKind::associates_without_ids`]); [`crate::build_filter`] refuses it for the others.
     Anonymous(AnonymousAssociation),
 }
 
@@ -173,6 +191,22 @@ pub struct ViewLimits {
     pub fov: Real,
 }
 
+/// A gate on every re-observation's own innovation, against gross outliers whatever the association (with
+/// known ids nothing else would stop one): an observation whose NIS `nu^T S^-1 nu` exceeds `chi2_2(1 - alpha)`
+/// is rejected ([`crate::RejectReason::InnovationGate`]), counted ([`crate::UpdateReport::gated`]) and reported
+/// with the innovation it was gated on, and takes no part in the correction.
+///
+/// The NIS is the observation's alone against the state before the update (the predicted state), with the
+/// variant's own `H` and `Q`: in sequential mode the NIS its correction reports may differ, since that one is
+/// taken after the observations before it. First sightings have no innovation and are not gated. Without ids,
+/// association has paired the observation first (its decision stays [`crate::AssociationDecision::Paired`],
+/// the landmark counts as seen); the gate then acts only where it is tighter than the pairing gate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InnovationGate {
+    /// The probability that a consistent observation is rejected, in (0, 1): 1e-4 gates at NIS 18.4.
+    pub alpha: Real,
+}
+
 /// Everything that selects the filter's behaviour.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FilterConfig {
@@ -181,11 +215,14 @@ pub struct FilterConfig {
     pub covariance_update: CovarianceUpdate,
     pub landmark_init: LandmarkInit,
     pub association: Association,
+    /// Off (`None`) unless set: see [`InnovationGate`]. The covariance-form variants (`ekf`, `ideal`, `fej`,
+    /// `oc`, `iekf`) offer it; the information filter and the UKF refuse it.
+    pub innovation_gate: Option<InnovationGate>,
 }
 
 impl FilterConfig {
     /// The textbook defaults for a motion noise: sequential, standard covariance update, full cross-covariance
-    /// initialisation, known ids.
+    /// initialisation, known ids, no innovation gate.
     pub fn new(motion_noise: MotionNoise) -> Self {
         Self {
             motion_noise,
@@ -193,6 +230,7 @@ impl FilterConfig {
             covariance_update: CovarianceUpdate::Standard,
             landmark_init: LandmarkInit::CrossCovariance,
             association: Association::KnownIds,
+            innovation_gate: None,
         }
     }
 }

@@ -8,7 +8,10 @@
 //!
 //! - propagation, robot block: `G_k = [1 0 -dy; 0 1 dx; 0 0 1]` with `(dx, dy) = p_{k+1|k} - p_{k|k-1}`: the new
 //!   propagated position minus the PREVIOUS PROPAGATED position (not the corrected `p_{k|k}`; at the first step
-//!   the prior mean). The new propagated pose itself is the standard `g(x_{k|k}, u)`.
+//!   the prior mean). The new propagated pose itself is the standard `g(x_{k|k}, u)`. This is the robot block
+//!   of every motion model here, the car's included: each moves the pose's point by a rotation of a
+//!   robot-frame displacement, `p' = p + R(theta) d(u)`, so `dp'/dtheta = J (p' - p)` (for the car, the
+//!   laser's displacement; see [`crate::models::ackermann_motion`]).
 //! - propagation, noise Jacobian `V = dg/du`: at the current estimate `x_{k|k}`, as the standard EKF (it does
 //!   not enter the observability of the linearised system).
 //! - measurement `H` of a re-observed landmark: at the robot pose PROPAGATED for this step, `x_{k+1|k}` (the
@@ -25,7 +28,6 @@
 
 use std::collections::HashMap;
 
-use crate::corrector::OneStep;
 use crate::kind::FilterKind;
 use crate::linearisation::{
     Correcting, MeasurementLinearisation, MotionLinearisation, Moving, across_displacement,
@@ -134,8 +136,9 @@ impl Anchored {
         Ok(())
     }
 
-    /// The update with the measurement Jacobians `correction` gives from the anchors; records the point of each
-    /// landmark it initialised.
+    /// The update (by known ids or associating without them, as configured) with the measurement Jacobians
+    /// `correction` gives from the anchors; records the point of each landmark it initialised and drops the
+    /// points of those management removed.
     pub(crate) fn update(
         &mut self,
         obs: &[Observation],
@@ -148,8 +151,14 @@ impl Anchored {
             },
             correction,
         };
-        let report = self.inner.update_with(obs, &lin, &OneStep)?;
+        let report = self.inner.update_associating(obs, &lin)?;
         record_points(&mut self.points, &self.inner, &report, &self.propagated);
+        // a landmark that management removed leaves with its point (its id is never given again)
+        if let Some(association) = &report.association {
+            for id in &association.removed {
+                self.points.remove(id);
+            }
+        }
         Ok(report)
     }
 }

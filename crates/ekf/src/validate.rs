@@ -74,11 +74,20 @@ pub(crate) fn validate_config(config: &FilterConfig) -> Result<(), FilterError> 
     let what = match config.motion_noise {
         MotionNoise::VelocityAlpha(a) if bad_alpha(&a) => Some("velocity noise alphas"),
         MotionNoise::OdometryAlpha(a) if bad_alpha(&a) => Some("odometry noise alphas"),
+        MotionNoise::Ackermann {
+            sigma_speed,
+            sigma_steering,
+        } if bad_alpha(&[sigma_speed, sigma_steering]) => Some("car noise sigmas"),
         MotionNoise::Additive(r) if checked_covariance(&r).is_none() => {
             Some("additive motion noise R")
         }
         _ => None,
     };
+    if let Some(gate) = config.innovation_gate
+        && !(gate.alpha > 0.0 && gate.alpha < 1.0)
+    {
+        return Err(FilterError::InvalidInnovationGate { alpha: gate.alpha });
+    }
     if let LandmarkInit::Prior { variance } = config.landmark_init
         && !(variance.is_finite() && variance > 0.0)
     {

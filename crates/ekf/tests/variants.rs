@@ -15,16 +15,17 @@ use ekfslam_ekf::{
 
 use crate::util::{ControlKind, MeasurementKind, RandomRun};
 
-fn p0() -> Matrix3<Real> {
+pub(crate) fn p0() -> Matrix3<Real> {
     Matrix3::from_diagonal(&Vector3::new(0.01, 0.01, 0.001))
 }
 
-fn alpha_config(control: ControlKind) -> FilterConfig {
+pub(crate) fn alpha_config(control: ControlKind) -> FilterConfig {
     FilterConfig::new(match control {
         ControlKind::Velocity => {
             MotionNoise::VelocityAlpha([0.01, 0.002, 0.002, 0.01, 0.001, 0.001])
         }
         ControlKind::Odometry => MotionNoise::OdometryAlpha([0.02, 0.002, 0.02, 0.002]),
+        ControlKind::Car => crate::util::TEST_CAR_NOISE,
     })
 }
 
@@ -231,7 +232,11 @@ fn configs() -> Vec<FilterConfig> {
 fn fej_agrees_with_the_dense_fej_oracle() {
     let mut seed = 300;
     for base in configs() {
-        for control in [ControlKind::Velocity, ControlKind::Odometry] {
+        for control in [
+            ControlKind::Velocity,
+            ControlKind::Odometry,
+            ControlKind::Car,
+        ] {
             seed += 1;
             let config = FilterConfig {
                 motion_noise: alpha_config(control).motion_noise,
@@ -365,7 +370,7 @@ fn every_variant_recovers_the_truth_from_noise_free_data() {
 
 /// The information the filter holds along the unobservable directions `N_k` (global translation and rotation
 /// of the whole state, built at the propagated pose and each landmark's recorded point): `N_k^T Sigma_k^-1 N_k`.
-fn information_along_n(
+pub(crate) fn information_along_n(
     f: &dyn SlamFilter,
     robot: &Vector2<Real>,
     point: impl Fn(u64) -> Vector2<Real>,
@@ -396,15 +401,34 @@ fn information_along_n(
 /// standard EKF gains spurious information along `N`.
 #[test]
 fn fej_and_oc_gain_no_information_along_the_unobservable_directions() {
-    for (motion_noise, noise_free) in [
-        (MotionNoise::Additive(Matrix3::zeros()), true),
-        (alpha_config(ControlKind::Velocity).motion_noise, false),
+    for (control, motion_noise, noise_free) in [
+        (
+            ControlKind::Velocity,
+            MotionNoise::Additive(Matrix3::zeros()),
+            true,
+        ),
+        (
+            ControlKind::Velocity,
+            alpha_config(ControlKind::Velocity).motion_noise,
+            false,
+        ),
+        // the car: its G = [I J dp; 0 1] across the laser's displacement (models::ackermann_motion)
+        (
+            ControlKind::Car,
+            MotionNoise::Additive(Matrix3::zeros()),
+            true,
+        ),
+        (
+            ControlKind::Car,
+            alpha_config(ControlKind::Car).motion_noise,
+            false,
+        ),
     ] {
         for update_mode in [UpdateMode::Sequential, UpdateMode::Batch] {
             let mut config = FilterConfig::new(motion_noise);
             config.update_mode = update_mode;
             let prior_info = p0().try_inverse().unwrap();
-            let mut run = RandomRun::new(77, 10, MeasurementKind::Mixed, ControlKind::Velocity);
+            let mut run = RandomRun::new(77, 10, MeasurementKind::Mixed, control);
             let mut fej = FejEkf::new(Vector3::zeros(), p0(), config).unwrap();
             let mut oc = OcEkf::new(Vector3::zeros(), p0(), config).unwrap();
             let mut ekf = EkfSlam::new(Vector3::zeros(), p0(), config).unwrap();
@@ -430,7 +454,7 @@ fn fej_and_oc_gain_no_information_along_the_unobservable_directions() {
                 SlamFilter::update(&mut fej, &obs).unwrap();
                 SlamFilter::update(&mut oc, &obs).unwrap();
                 ekf.update(&obs).unwrap();
-                let what = format!("{motion_noise:?} {update_mode:?} step {t}");
+                let what = format!("{control:?} {motion_noise:?} {update_mode:?} step {t}");
                 let scale = prior_info.amax();
                 for (name, last, predicted, updated) in [
                     ("fej", last_fej, fej_predicted, fej_info(&fej)),
@@ -474,14 +498,14 @@ fn fej_and_oc_gain_no_information_along_the_unobservable_directions() {
 }
 
 /// The robot rows `[I2 J p; 0 1]` of the unobservable directions `N` at robot position `p`, `J = [0 -1; 1 0]`.
-fn robot_directions(p: &Vector2<Real>) -> Matrix3<Real> {
+pub(crate) fn robot_directions(p: &Vector2<Real>) -> Matrix3<Real> {
     Matrix3::new(1.0, 0.0, -p.y, 0.0, 1.0, p.x, 0.0, 0.0, 1.0)
 }
 
 /// The robot block `G` of a prediction, read from what it does to the robot-map cross-covariance
 /// (`Sigma_rm <- G Sigma_rm`), by least squares; `before`'s cross-covariance must have rank 3, so that it
 /// determines `G` (asserted, with the condition the tolerances below allow).
-fn motion_jacobian_of(before: &DMatrix<Real>, after: &DMatrix<Real>) -> Matrix3<Real> {
+pub(crate) fn motion_jacobian_of(before: &DMatrix<Real>, after: &DMatrix<Real>) -> Matrix3<Real> {
     let n = before.nrows();
     let s0 = before.view((0, 3), (3, n - 3)).into_owned();
     let s1 = after.view((0, 3), (3, n - 3)).into_owned();

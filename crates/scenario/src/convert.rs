@@ -27,6 +27,7 @@ pub fn robot_config(r: &scenario::Robot) -> sim::RobotConfig {
         radius: r.radius,
         initial_pose: to_sim_pose(pose_rad(r.initial_pose)),
         initial_cov: diag_cov(r.initial_sigma),
+        model: sim::RobotModel::Velocity,
         alphas: r.alphas,
         noise: match r.noise {
             scenario::RobotNoise::Actuation => sim::NoiseMode::Actuation,

@@ -100,6 +100,10 @@ fn zero_noise_warnings(s: &Scenario, f: &ekf::FilterConfig, q: &AssumedSensorNoi
         ekf::MotionNoise::VelocityAlpha(a) => a.iter().all(|v| *v == 0.0),
         ekf::MotionNoise::OdometryAlpha(a) => a.iter().all(|v| *v == 0.0),
         ekf::MotionNoise::Additive(r) => r.iter().all(|v| *v == 0.0),
+        ekf::MotionNoise::Ackermann {
+            sigma_speed,
+            sigma_steering,
+        } => sigma_speed == 0.0 && sigma_steering == 0.0,
     };
     if motion_zero {
         out.push(
@@ -189,6 +193,7 @@ fn filter_setup(s: &Scenario) -> Result<FilterSetup, LowerError> {
             },
         },
         association: association(s),
+        innovation_gate: None,
     };
     let sigma0 = diag_cov(f.initial_sigma.unwrap_or(s.robot.initial_sigma));
     Ok(FilterSetup {

@@ -194,7 +194,7 @@ impl Scenario {
         if !known_ids && !self.filter.variant.0.associates_without_ids() {
             c.fail(
                 "filter.association",
-                "association without ids is offered by the standard filter only: set filter.variant = \"ekf\" or association = \"known_ids\"",
+                "association without ids is offered by the ekf, fej and oc variants: set one of them, or association = \"known_ids\"",
             );
         }
         if let Some(d) = &self.dataset {
@@ -624,7 +624,8 @@ mod tests {
         s.filter.new_landmark_alpha = 0.1; // wider than the pairing gate's alpha: not a wider gate
         assert_eq!(assert_schema_keys(&s)[0].key, "filter.new_landmark_alpha");
 
-        // Only the standard filter associates without ids: refused, not silently run with known ids.
+        // Only the ekf, fej and oc variants associate without ids: the others are refused, not silently run with
+        // known ids.
         let mut s = square();
         s.filter.association = Association::Nn;
         s.filter.variant = Variant(ekfslam_ekf::FilterKind::Ukf);
@@ -632,7 +633,7 @@ mod tests {
         assert_eq!(v.len(), 1, "{v:#?}");
         assert_eq!(v[0].key, "filter.association");
         assert!(
-            v[0].message.contains("standard filter only"),
+            v[0].message.contains("ekf, fej and oc variants"),
             "{}",
             v[0].message
         );

@@ -134,54 +134,19 @@ fn to_ekf_measurement(z: sim::Measurement) -> ekf::Measurement {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ekfslam_scenario::{Base, Override, RunConfig, ScenarioText};
+    use ekfslam_scenario::{Override, RunConfig};
 
-    const TEXT: &str = r#"
-name = "t"
-seed = 4
-steps = 10
-[world]
-arena_min = [-2.0, -2.0]
-arena_max = [2.0, 2.0]
-obstacles = [{ kind = "box", center = [1.0, 1.0], half_extents = [0.1, 0.2], angle_deg = 90.0 }]
-[world.landmarks]
-layout = "ring"
-center = [0.0, 0.0]
-radius = 1.5
-count = 4
-[robot]
-initial_pose = [0.1, 0.2, 180.0]
-initial_sigma = [0.1, 0.2, 2.0]
-alphas = [0.1, 0.0, 0.0, 0.1, 0.0, 0.0]
-[sensor]
-fov_deg = 90.0
-sigma_bearing_deg = 3.0
-sigma_range = 0.05
-[controller]
-omega_max_deg = 45.0
-[plan]
-kind = "circle"
-v = 0.2
-omega_deg = 10.0
-duration = 5.0
-"#;
-
+    /// The built-in Huang circle (odometry noise, a circle at 0.25 m/s and 1.432394487827058 °/s), overridden.
     fn lowered(sets: &[Override]) -> RunConfig {
-        let text = ScenarioText {
-            name: "t.toml".into(),
-            base: Base::Dir(std::path::PathBuf::new()),
-            text: TEXT.to_string(),
-        };
-        let s = ekfslam_scenario::load(&text, sets).unwrap();
-        ekfslam_scenario::lower::lower(&s, std::path::Path::new("t.toml")).unwrap()
+        ekfslam_scenario::load_config(std::path::Path::new("huang_circle"), sets).unwrap()
     }
 
     /// `robot.noise` reaches the simulator, and the filter is told the odometry reading: under actuation noise the
     /// command (the truth wanders), under odometry noise a noisy reading (the truth drives the command exactly).
     #[test]
     fn robot_noise_selects_where_the_motion_noise_enters() {
-        let actuation = lowered(&[]);
-        let odometry = lowered(&[Override::set("robot.noise", "\"odometry\"")]);
+        let actuation = lowered(&[Override::set("robot.noise", "\"actuation\"")]);
+        let odometry = lowered(&[]);
         assert_eq!(
             actuation.sim().unwrap().config.robot.noise,
             sim::NoiseMode::Actuation
@@ -202,8 +167,8 @@ duration = 5.0
         };
         let (a_start, a_u, a_end) = first(&actuation);
         let (o_start, o_u, o_end) = first(&odometry);
-        // The plan's command (0.2 m/s, 10°/s): the filter gets it as is under actuation noise only.
-        let command = [0.2, 10f64.to_radians()];
+        // The plan's command: the filter gets it as is under actuation noise only.
+        let command = [0.25, 1.432394487827058f64.to_radians()];
         assert_eq!(a_u, command);
         assert!(o_u[0] != command[0] && o_u[1] != command[1]);
         // Under odometry noise the truth executes the command: the exact arc from the start.
